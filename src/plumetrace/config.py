@@ -1,0 +1,168 @@
+"""Reading and validating the TOML files users write (mission, scenario, experiment).
+
+:class:`Section` wraps one TOML table: every getter checks type and range and raises
+:class:`~plumetrace.errors.ConfigError` naming the key, the value and what is allowed; :meth:`Section.finish`
+refuses keys nobody asked for. Nothing runs until the whole file has been read.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from plumetrace.errors import ConfigError
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file, turning a missing or malformed file into a :class:`ConfigError`."""
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError("file", str(p), "no such file") from None
+    except IsADirectoryError:
+        raise ConfigError("file", str(p), "is a directory, not a TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("file", str(p), f"not valid TOML ({exc})") from None
+
+
+def _fmt_range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
+    left = "(" if lo_open else "["
+    right = ")" if hi_open else "]"
+    lo_s = "-inf" if lo is None else f"{lo:g}"
+    hi_s = "inf" if hi is None else f"{hi:g}"
+    return f"{left}{lo_s}, {hi_s}{right}"
+
+
+def check_range(
+    key: str,
+    value: float,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    source: str | None = None,
+    unit: str = "",
+) -> None:
+    """Raise :class:`ConfigError` unless ``value`` is finite and inside the given interval."""
+    bad = not math.isfinite(value)
+    if lo is not None:
+        bad = bad or value < lo or (lo_open and value == lo)
+    if hi is not None:
+        bad = bad or value > hi or (hi_open and value == hi)
+    if bad:
+        allowed = f"must be a finite number in {_fmt_range(lo, hi, lo_open, hi_open)}"
+        raise ConfigError(key, value, allowed + (f" {unit}" if unit else ""), source)
+
+
+class Section:
+    """One TOML table being read: typed getters that record which keys were used."""
+
+    def __init__(self, table: Any, path: str, source: str | None = None) -> None:
+        if not isinstance(table, dict):
+            raise ConfigError(path, table, "must be a table", source)
+        self.table: dict[str, Any] = table
+        self.path = path
+        self.source = source
+        self._used: set[str] = set()
+
+    def _key(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def has(self, key: str) -> bool:
+        return key in self.table
+
+    def raw(self, key: str, default: Any = None, required: bool = False) -> Any:
+        """The value as written, or ``default``; a missing required key is an error."""
+        self._used.add(key)
+        if key not in self.table:
+            if required:
+                raise ConfigError(self._key(key), None, "is required but missing", self.source)
+            return default
+        return self.table[key]
+
+    def section(self, key: str, required: bool = False) -> Section:
+        """A sub-table (an empty one when optional and absent)."""
+        return Section(self.raw(key, {}, required), self._key(key), self.source)
+
+    def number(
+        self,
+        key: str,
+        default: float | None = None,
+        *,
+        lo: float | None = None,
+        hi: float | None = None,
+        lo_open: bool = False,
+        hi_open: bool = False,
+        unit: str = "",
+    ) -> float:
+        """A finite real number (TOML integer or float) within the interval; ``default`` None = required."""
+        value = self.raw(key, default, required=default is None)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(self._key(key), value, "must be a number", self.source)
+        check_range(self._key(key), float(value), lo, hi, lo_open=lo_open, hi_open=hi_open,
+                    source=self.source, unit=unit)
+        return float(value)
+
+    def integer(self, key: str, default: int | None = None, *, lo: int | None = None,
+                hi: int | None = None) -> int:
+        """A whole number within [lo, hi]; ``default`` None = required."""
+        value = self.raw(key, default, required=default is None)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(self._key(key), value, "must be a whole number", self.source)
+        check_range(self._key(key), float(value), lo, hi, source=self.source)
+        return int(value)
+
+    def boolean(self, key: str, default: bool) -> bool:
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            raise ConfigError(self._key(key), value, "must be true or false", self.source)
+        return value
+
+    def string(self, key: str, default: str | None = None, choices: Sequence[str] | None = None) -> str:
+        value = self.raw(key, default, required=default is None)
+        if not isinstance(value, str):
+            raise ConfigError(self._key(key), value, "must be a string", self.source)
+        if choices is not None and value not in choices:
+            raise ConfigError(self._key(key), value, f"must be one of {', '.join(choices)}", self.source)
+        return value
+
+    def point(self, key: str, default: Sequence[float] | None = None) -> tuple[float, float]:
+        """A pair of finite numbers, [north, east] or [lat, lon]."""
+        value = self.raw(key, default, required=default is None)
+        return as_point(self._key(key), value, self.source)
+
+    def points(self, key: str, count: int | None = None, required: bool = True) -> list[tuple[float, float]]:
+        """A list of pairs of finite numbers (``count`` of them when given)."""
+        value = self.raw(key, None, required=required)
+        if value is None:
+            return []
+        if not isinstance(value, list) or (count is not None and len(value) != count):
+            what = f"{count} " if count is not None else ""
+            raise ConfigError(self._key(key), value, f"must be a list of {what}[a, b] pairs", self.source)
+        return [as_point(f"{self._key(key)}[{i}]", v, self.source) for i, v in enumerate(value)]
+
+    def finish(self) -> None:
+        """Refuse any key that no getter asked for."""
+        unknown = sorted(set(self.table) - self._used)
+        if unknown:
+            allowed = ", ".join(sorted(self._used)) or "(none)"
+            raise ConfigError(self._key(unknown[0]), self.table[unknown[0]],
+                              f"unknown key; allowed keys here: {allowed}", self.source)
+
+
+def as_point(key: str, value: Any, source: str | None = None) -> tuple[float, float]:
+    """Check that ``value`` is a pair of finite numbers and return it as floats."""
+    ok = (
+        isinstance(value, list | tuple)
+        and len(value) == 2
+        and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+    )
+    if not ok:
+        raise ConfigError(key, value, "must be a pair of finite numbers [a, b]", source)
+    return float(value[0]), float(value[1])

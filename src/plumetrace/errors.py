@@ -1,0 +1,23 @@
+"""Errors that carry a user-facing message."""
+
+from __future__ import annotations
+
+
+class ConfigError(ValueError):
+    """A user-written file or parameter is invalid.
+
+    The message names the key, the offending value and what is allowed; the command line turns it into
+    exit status 2 before anything runs.
+    """
+
+    def __init__(self, key: str, value: object, allowed: str, source: str | None = None) -> None:
+        self.key = key
+        self.value = value
+        self.allowed = allowed
+        self.source = source
+        where = f"{source}: " if source else ""
+        super().__init__(f"{where}{key} = {value!r}: {allowed}")
+
+
+class GeometryError(ValueError):
+    """An OpArea (or other geometry) that cannot be used; the message says why."""
