@@ -7,13 +7,13 @@ refuses keys nobody asked for. Nothing runs until the whole file has been read.
 
 from __future__ import annotations
 
-import math
 import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from plumetrace.errors import ConfigError
+from plumetrace.validation import as_point, check_range
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
@@ -28,36 +28,6 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError("file", str(p), "is a directory, not a TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("file", str(p), f"not valid TOML ({exc})") from None
-
-
-def _fmt_range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
-    left = "(" if lo_open else "["
-    right = ")" if hi_open else "]"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    return f"{left}{lo_s}, {hi_s}{right}"
-
-
-def check_range(
-    key: str,
-    value: float,
-    lo: float | None = None,
-    hi: float | None = None,
-    *,
-    lo_open: bool = False,
-    hi_open: bool = False,
-    source: str | None = None,
-    unit: str = "",
-) -> None:
-    """Raise :class:`ConfigError` unless ``value`` is finite and inside the given interval."""
-    bad = not math.isfinite(value)
-    if lo is not None:
-        bad = bad or value < lo or (lo_open and value == lo)
-    if hi is not None:
-        bad = bad or value > hi or (hi_open and value == hi)
-    if bad:
-        allowed = f"must be a finite number in {_fmt_range(lo, hi, lo_open, hi_open)}"
-        raise ConfigError(key, value, allowed + (f" {unit}" if unit else ""), source)
 
 
 class Section:
@@ -105,12 +75,19 @@ class Section:
         value = self.raw(key, default, required=default is None)
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(self._key(key), value, "must be a number", self.source)
-        check_range(self._key(key), float(value), lo, hi, lo_open=lo_open, hi_open=hi_open,
-                    source=self.source, unit=unit)
+        check_range(
+            self._key(key),
+            float(value),
+            lo,
+            hi,
+            lo_open=lo_open,
+            hi_open=hi_open,
+            source=self.source,
+            unit=unit,
+        )
         return float(value)
 
-    def integer(self, key: str, default: int | None = None, *, lo: int | None = None,
-                hi: int | None = None) -> int:
+    def integer(self, key: str, default: int | None = None, *, lo: int | None = None, hi: int | None = None) -> int:
         """A whole number within [lo, hi]; ``default`` None = required."""
         value = self.raw(key, default, required=default is None)
         if isinstance(value, bool) or not isinstance(value, int):
@@ -152,17 +129,9 @@ class Section:
         unknown = sorted(set(self.table) - self._used)
         if unknown:
             allowed = ", ".join(sorted(self._used)) or "(none)"
-            raise ConfigError(self._key(unknown[0]), self.table[unknown[0]],
-                              f"unknown key; allowed keys here: {allowed}", self.source)
-
-
-def as_point(key: str, value: Any, source: str | None = None) -> tuple[float, float]:
-    """Check that ``value`` is a pair of finite numbers and return it as floats."""
-    ok = (
-        isinstance(value, list | tuple)
-        and len(value) == 2
-        and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
-    )
-    if not ok:
-        raise ConfigError(key, value, "must be a pair of finite numbers [a, b]", source)
-    return float(value[0]), float(value[1])
+            raise ConfigError(
+                self._key(unknown[0]),
+                self.table[unknown[0]],
+                f"unknown key; allowed keys here: {allowed}",
+                self.source,
+            )

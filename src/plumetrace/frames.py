@@ -107,17 +107,17 @@ class OpArea:
                     f"corners must be within {CORNER_ANGLE_TOLERANCE_DEG} deg of 90"
                 )
         for i in (0, 1):
-            a, b = lengths[i], lengths[i + 2]
-            if abs(a - b) > SIDE_LENGTH_TOLERANCE * max(a, b):
+            side_a, side_b = lengths[i], lengths[i + 2]
+            if abs(side_a - side_b) > SIDE_LENGTH_TOLERANCE * max(side_a, side_b):
                 raise GeometryError(
-                    f"OpArea opposite sides are {a:.2f} m and {b:.2f} m; they must agree within "
+                    f"OpArea opposite sides are {side_a:.2f} m and {side_b:.2f} m; they must agree within "
                     f"{SIDE_LENGTH_TOLERANCE:.0%} (a rectangle, not a trapezoid)"
                 )
         long_pair = 0 if lengths[0] + lengths[2] >= lengths[1] + lengths[3] else 1
         # Doubled-angle mean of the four edge directions, the short edges turned by 90 deg onto the long axis.
         c2 = s2 = 0.0
-        for i, (dn, de) in enumerate(edges):
-            bearing = math.atan2(de, dn) + (0.0 if i % 2 == long_pair else math.pi / 2)
+        for i, edge in enumerate(edges):
+            bearing = math.atan2(edge[1], edge[0]) + (0.0 if i % 2 == long_pair else math.pi / 2)
             c2 += math.cos(2 * bearing) * lengths[i]
             s2 += math.sin(2 * bearing) * lengths[i]
         axis = compass_deg(math.degrees(0.5 * math.atan2(s2, c2)))

@@ -1,0 +1,76 @@
+"""Backseat protocol v1: one JSON object per line, UTF-8 (see ``docs/protocol.md``).
+
+:func:`decode` turns a line into a planner input message or a reason to skip it; :func:`encode` turns a
+planner output into a line. Unknown fields are ignored; nothing here raises on bad input.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict
+from typing import Any
+
+from plumetrace.planner.messages import (
+    Chem,
+    Command,
+    Declaration,
+    FlowReading,
+    InputMessage,
+    Nav,
+    OutputMessage,
+)
+
+_NAV_OPTIONAL = ("north", "east", "lat", "lon", "speed", "altitude", "v_north", "v_east")
+
+
+def decode(line: str) -> InputMessage | str:
+    """Parse one line; return the message, or a string saying why the line was skipped."""
+    try:
+        obj = json.loads(line)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        return f"malformed JSON ({exc.__class__.__name__}: {exc})"
+    if not isinstance(obj, dict):
+        return "a message must be a JSON object"
+    kind = obj.get("type")
+    try:
+        if kind == "nav":
+            return Nav(
+                t=_num(obj, "t"),
+                heading=_num(obj, "heading"),
+                **{k: _num(obj, k) for k in _NAV_OPTIONAL if obj.get(k) is not None},
+            )
+        if kind == "chem":
+            return Chem(t=_num(obj, "t"), value=_num(obj, "value"))
+        if kind == "flow":
+            frame = obj.get("frame", "earth")
+            if frame not in ("earth", "vehicle"):
+                return f"flow field 'frame' = {frame!r} must be 'earth' or 'vehicle'"
+            return FlowReading(t=_num(obj, "t"), north=_num(obj, "north"), east=_num(obj, "east"), frame=frame)
+    except _FieldError as exc:
+        return f"{kind} {exc}"
+    return f"unknown message type {kind!r} (expected nav, chem or flow)"
+
+
+class _FieldError(Exception):
+    pass
+
+
+def _num(obj: dict[str, Any], key: str) -> float:
+    if key not in obj:
+        raise _FieldError(f"field {key!r} is missing")
+    value = obj[key]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise _FieldError(f"field {key!r} = {value!r} is not a number")
+    if not math.isfinite(value):
+        raise _FieldError(f"field {key!r} = {value!r} is not finite")
+    return float(value)
+
+
+def encode(message: OutputMessage) -> str:
+    """One JSON line for a command or declaration (``None`` fields left out)."""
+    kind = (
+        "command" if isinstance(message, Command) else "declaration" if isinstance(message, Declaration) else "rejected"
+    )
+    body = {k: v for k, v in asdict(message).items() if v is not None}
+    return json.dumps({"type": kind, **body}, separators=(",", ":"))

@@ -1,0 +1,73 @@
+"""Mission file v1 (TOML): the planner's whole configuration, as a test director writes it.
+
+See ``docs/mission-file.md`` and the examples in ``plumetrace/data/missions``. Every key is checked before
+anything runs; an error names the key, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from plumetrace.config import Section, load_toml
+from plumetrace.errors import ConfigError, GeometryError
+from plumetrace.frames import GeodeticFrame, OpArea, oparea_from_latlon
+from plumetrace.planner.params import Mission, PlannerParams
+
+MISSION_DIR = Path(__file__).parent / "data" / "missions"
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read and validate a mission file; ``path`` may also name a bundled mission (e.g. ``MSN007r2-MSN009``)."""
+    p = Path(path)
+    if not p.exists() and (MISSION_DIR / f"{path}.toml").exists():
+        p = MISSION_DIR / f"{path}.toml"
+    return mission_from_dict(load_toml(p), source=str(p))
+
+
+def mission_from_dict(doc: dict[str, Any], source: str | None = None) -> Mission:
+    """Build a :class:`Mission` from a parsed mission file (the tables ``oparea``, ``mission``, ``planner``)."""
+    root = Section(doc, "", source)
+    oparea, geodetic = read_oparea(root.section("oparea", required=True))
+    m = root.section("mission", required=True)
+    speed = m.number("speed", lo=0.0, hi=10.0, lo_open=True, unit="m/s")
+    altitude = m.number("altitude", lo=0.0, hi=1000.0, unit="m")
+    start = m.point("start")
+    home = m.point("home")
+    m.finish()
+    params = PlannerParams.from_mapping(root.section("planner").table, source)
+    root.finish()
+    return Mission(
+        oparea=oparea,
+        speed=speed,
+        altitude=altitude,
+        start=start,
+        home=home,
+        geodetic=geodetic,
+        params=params,
+    )
+
+
+def read_oparea(s: Section) -> tuple[OpArea, GeodeticFrame | None]:
+    """The ``[oparea]`` table: ``corners`` (N-E m) or ``corners_latlon`` (deg), optional ``origin_latlon``."""
+    origin = s.point("origin_latlon") if s.has("origin_latlon") else None
+    if s.has("corners") == s.has("corners_latlon"):
+        raise ConfigError(
+            f"{s.path}.corners",
+            s.table.get("corners"),
+            "give exactly one of corners (N-E m) and corners_latlon (deg)",
+            s.source,
+        )
+    try:
+        if s.has("corners"):
+            corners = s.points("corners", count=4)
+            s.finish()
+            geodetic = GeodeticFrame(*origin) if origin is not None else None
+            return OpArea.from_corners(corners), geodetic
+        corners = s.points("corners_latlon", count=4)
+        s.finish()
+        area, frame = oparea_from_latlon(corners, origin)
+        return area, frame
+    except GeometryError as exc:
+        key = "corners" if s.has("corners") else "corners_latlon"
+        raise ConfigError(f"{s.path}.{key}", s.table.get(key), str(exc), s.source) from None

@@ -1,0 +1,33 @@
+"""What a behavior proposes, and the go-to-point heading they share."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from plumetrace.frames import direction_deg
+from plumetrace.planner.messages import Behavior, Control
+
+NO_FLOW = "no flow estimate yet"
+
+
+@dataclass(frozen=True, slots=True)
+class Proposal:
+    """A behavior's command: planning-frame heading ``theta`` (deg), or ``None`` to hold the current heading."""
+
+    behavior: Behavior
+    theta: float | None
+    control: Control = "amp"
+    note: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Blocked:
+    """A behavior that is active but cannot act; the planner holds the current heading and says why."""
+
+    behavior: Behavior
+    reason: str
+
+
+def heading_to(x: float, y: float, x_target: float, y_target: float) -> float:
+    """Go-To-Goal heading theta = atan2(y_target - y, x_target - x), planning degrees (Section IV-D)."""
+    return direction_deg(x_target - x, y_target - y)

@@ -1,0 +1,110 @@
+"""The messages of backseat protocol v1 as in-process objects.
+
+The simulator passes these objects to the planner directly; the JSON Lines transports
+(:mod:`plumetrace.backseat.protocol`) turn text into exactly these and back. Units: seconds, metres, m/s,
+compass degrees (clockwise from north); flow is the direction the water moves toward.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+#: Names a command's ``behavior`` field may take.
+BEHAVIORS = (
+    "move_to_field",
+    "find_plume",
+    "track_in",
+    "track_out",
+    "reacquire",
+    "declare_source",
+    "safety",
+    "none",
+)
+
+Behavior = Literal[
+    "move_to_field", "find_plume", "track_in", "track_out", "reacquire", "declare_source", "safety", "none"
+]
+Control = Literal["amp", "mission_a"]
+
+
+@dataclass(frozen=True, slots=True)
+class Nav:
+    """Navigated vehicle state.
+
+    Position as ``north``/``east`` (m, mission N-E frame) or ``lat``/``lon`` (deg); ``heading`` compass deg;
+    ``speed`` through water, m/s; ``altitude`` m above the bottom; ``v_north``/``v_east`` velocity over
+    ground (DVL bottom track), m/s, when available.
+    """
+
+    t: float
+    heading: float
+    north: float | None = None
+    east: float | None = None
+    lat: float | None = None
+    lon: float | None = None
+    speed: float | None = None
+    altitude: float | None = None
+    v_north: float | None = None
+    v_east: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Chem:
+    """One concentration sample, sensor units (9 Hz on REMUS)."""
+
+    t: float
+    value: float
+
+
+@dataclass(frozen=True, slots=True)
+class FlowReading:
+    """One water-velocity reading, m/s, N-E components.
+
+    ``frame="earth"``: already earth-relative. ``frame="vehicle"``: water velocity relative to the vehicle
+    (N-E axes), to which the planner adds the vehicle's velocity over ground from the latest ``Nav``.
+    """
+
+    t: float
+    north: float
+    east: float
+    frame: Literal["earth", "vehicle"] = "earth"
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """The planner's output for one planning cycle: compass ``heading`` deg in [0, 360), ``speed`` m/s,
+    ``altitude`` m; ``behavior`` in control; ``control`` is ``amp`` or ``mission_a`` after hand-back;
+    ``note`` says why the planner is not doing what its behavior would."""
+
+    t: float
+    heading: float
+    speed: float
+    altitude: float
+    behavior: Behavior
+    control: Control
+    note: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Declaration:
+    """The declared source location, emitted once: N-E metres and, when the mission has a geodetic origin,
+    latitude and longitude in degrees."""
+
+    t: float
+    north: float
+    east: float
+    lat: float | None = None
+    lon: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Rejected:
+    """An input the planner refused (malformed, non-finite, out of order); reported, never fatal."""
+
+    t: float | None
+    reason: str
+
+
+InputMessage = Nav | Chem | FlowReading
+OutputMessage = Command | Declaration | Rejected

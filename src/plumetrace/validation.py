@@ -1,0 +1,50 @@
+"""Pure checks of numbers and points, shared by the file readers and the planner's own parameters."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from plumetrace.errors import ConfigError
+
+
+def _fmt_range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
+    left = "(" if lo_open else "["
+    right = ")" if hi_open else "]"
+    lo_s = "-inf" if lo is None else f"{lo:g}"
+    hi_s = "inf" if hi is None else f"{hi:g}"
+    return f"{left}{lo_s}, {hi_s}{right}"
+
+
+def check_range(
+    key: str,
+    value: float,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    source: str | None = None,
+    unit: str = "",
+) -> None:
+    """Raise :class:`ConfigError` unless ``value`` is finite and inside the given interval."""
+    bad = not math.isfinite(value)
+    if lo is not None:
+        bad = bad or value < lo or (lo_open and value == lo)
+    if hi is not None:
+        bad = bad or value > hi or (hi_open and value == hi)
+    if bad:
+        allowed = f"must be a finite number in {_fmt_range(lo, hi, lo_open, hi_open)}"
+        raise ConfigError(key, value, allowed + (f" {unit}" if unit else ""), source)
+
+
+def as_point(key: str, value: Any, source: str | None = None) -> tuple[float, float]:
+    """Check that ``value`` is a pair of finite numbers and return it as floats."""
+    ok = (
+        isinstance(value, list | tuple)
+        and len(value) == 2
+        and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+    )
+    if not ok:
+        raise ConfigError(key, value, "must be a pair of finite numbers [a, b]", source)
+    return float(value[0]), float(value[1])
