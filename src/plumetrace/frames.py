@@ -232,8 +232,13 @@ class GeodeticFrame:
         return float(n), float(e)
 
     def to_latlon(self, north: float, east: float) -> tuple[float, float]:
-        """N-E metres to geodetic degrees."""
-        lat, lon, _ = pymap3d.ned2geodetic(north, east, 0.0, self.lat0, self.lon0, 0.0)
+        """N-E metres to geodetic degrees, on the ellipsoid (the inverse of :meth:`to_ne`).
+
+        The tangent plane rises above the ellipsoid away from the origin; a second pass with the "down"
+        component set to that rise lands on the surface point whose N-E components are (north, east).
+        """
+        _, _, rise = pymap3d.ned2geodetic(north, east, 0.0, self.lat0, self.lon0, 0.0)
+        lat, lon, _ = pymap3d.ned2geodetic(north, east, float(rise), self.lat0, self.lon0, 0.0)
         return float(lat), float(lon)
 
 

@@ -1,0 +1,73 @@
+"""Shared helpers for the planner tests: missions and a message-level driver."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+from plumetrace.frames import OpArea
+from plumetrace.planner import AdaptiveMissionPlanner, Chem, Command, Declaration, FlowReading, Mission, Nav
+from plumetrace.planner.params import PlannerParams
+
+PAPER_CORNERS = [[130.0, -46.0], [54.0, -129.0], [-130.0, 46.0], [-54.0, 129.0]]
+#: Axis-aligned OpArea: x = north (200 m long), y = east (100 m wide); planning angle = compass heading.
+ALIGNED_CORNERS = [[100.0, -50.0], [100.0, 50.0], [-100.0, 50.0], [-100.0, -50.0]]
+
+
+def make_mission(corners=ALIGNED_CORNERS, start=(0.0, 0.0), home=(0.0, 0.0), **params) -> Mission:
+    return Mission(
+        oparea=OpArea.from_corners(corners),
+        speed=1.5,
+        altitude=2.0,
+        start=start,
+        home=home,
+        params=PlannerParams(**params),
+    )
+
+
+class Driver:
+    """Feeds an AMP one second at a time: a nav at each of nine 9 Hz ticks, chem samples, optional flow."""
+
+    def __init__(self, mission: Mission, t0: float = 0.0) -> None:
+        self.amp = AdaptiveMissionPlanner(mission)
+        self.t = t0
+        self.outputs: list = []
+        self.rejected: list = []
+
+    def send(self, messages: Iterable) -> list:
+        out = []
+        for m in messages:
+            for o in self.amp.handle(m):
+                (self.rejected if not isinstance(o, Command | Declaration) else out).append(o)
+        self.outputs.extend(out)
+        return out
+
+    def second(
+        self,
+        north: float,
+        east: float,
+        heading: float = 0.0,
+        samples=(0.0,) * 9,
+        flow: tuple[float, float] | None = None,
+    ) -> list:
+        """One second from self.t: nine (nav, chem) pairs at 1/9 s, a flow reading first if given."""
+        msgs: list = []
+        if flow is not None:
+            msgs.append(FlowReading(t=self.t, north=flow[0], east=flow[1]))
+        for k, value in enumerate(samples):
+            tk = self.t + k / 9.0
+            msgs.append(Nav(t=tk, north=north, east=east, heading=heading))
+            msgs.append(Chem(t=tk, value=value))
+        self.t += 1.0
+        return self.send(msgs)
+
+    def commands(self) -> list[Command]:
+        return [o for o in self.outputs if isinstance(o, Command)]
+
+
+def angle_close(a: float, b: float, tol: float = 1e-9) -> bool:
+    return abs((a - b + 180.0) % 360.0 - 180.0) <= tol
+
+
+def hypot(a: tuple[float, float], b: tuple[float, float]) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1])
