@@ -154,17 +154,12 @@ class OpArea:
     # --- conversions -------------------------------------------------------------------------------
     def to_planning(self, north: float, east: float) -> tuple[float, float]:
         """N-E metres to planning (x, y) metres."""
-        a = math.radians(self.axis_bearing_deg)
-        dn, de = north - self.centre_north, east - self.centre_east
-        return dn * math.cos(a) + de * math.sin(a), -dn * math.sin(a) + de * math.cos(a)
+        return self.vector_to_planning(north - self.centre_north, east - self.centre_east)
 
     def to_ne(self, x: float, y: float) -> tuple[float, float]:
         """Planning (x, y) metres to N-E metres."""
-        a = math.radians(self.axis_bearing_deg)
-        return (
-            self.centre_north + x * math.cos(a) - y * math.sin(a),
-            self.centre_east + x * math.sin(a) + y * math.cos(a),
-        )
+        dn, de = self.vector_to_ne(x, y)
+        return self.centre_north + dn, self.centre_east + de
 
     def heading_to_planning(self, heading_deg: float) -> float:
         """Compass heading (deg) to planning angle theta (deg, (-180, 180])."""
@@ -178,6 +173,11 @@ class OpArea:
         """Rotate a vector (a velocity, say) from N-E components to (x, y) components."""
         a = math.radians(self.axis_bearing_deg)
         return v_north * math.cos(a) + v_east * math.sin(a), -v_north * math.sin(a) + v_east * math.cos(a)
+
+    def vector_to_ne(self, vx: float, vy: float) -> tuple[float, float]:
+        """Rotate a vector from (x, y) components to N-E components."""
+        a = math.radians(self.axis_bearing_deg)
+        return vx * math.cos(a) - vy * math.sin(a), vx * math.sin(a) + vy * math.cos(a)
 
     # --- geometry in the planning frame --------------------------------------------------------------
     def contains(self, x: float, y: float) -> bool:

@@ -1,0 +1,155 @@
+"""The paper's mission metrics (Section V, Tables 3 and 4), per search cycle.
+
+Times: t0 start of the cycle (the first AMP row, or the return to Find-Plume that ended the previous cycle);
+t1 the first detection; t2 the first time after t1 within 13 m of the declared location; t3 the declaration
+(or, for a cycle that ends by returning to Find-Plume, that return). T_F = t1 - t0, T_T = t2 - t1,
+T_D = t3 - t2, T_total = t3 - t0.
+
+Distances: D0 the straight line from the position at t1 to the declared location; D1 and D2 the path lengths
+over [t1, t2] and [t2, t3]; D3 = D1 + D2. Ratios are ``None`` where undefined (D0 = 0, D3 = 0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+#: Section V: "the first time that the plume is traced to within 13 m of the declared source location".
+SOURCE_FOUND_RADIUS_M = 13.0
+
+
+@dataclass(frozen=True)
+class Cycle:
+    """One search cycle; times in s, distances in m; ``None`` where the paper's quantity is undefined."""
+
+    t0: float
+    t1: float | None
+    t2: float | None
+    t3: float | None
+    T_F: float | None
+    T_T: float | None
+    T_D: float | None
+    T_total: float | None
+    D0: float | None
+    D1: float | None
+    D2: float | None
+    D3: float | None
+    D1_over_D0: float | None
+    D1_over_D3: float | None
+    declared: bool
+
+
+@dataclass(frozen=True)
+class MissionMetrics:
+    """All cycles of a run, the declared source (N-E m) and its error to a known source."""
+
+    cycles: list[Cycle]
+    declared_source: tuple[float, float] | None
+    error: tuple[float, float, float] | None  # (dN, dE, distance), m
+
+    def as_dict(self) -> dict[str, Any]:
+        """The JSON object of ``plumetrace analyze --json``."""
+        return {
+            "cycles": [asdict(c) for c in self.cycles],
+            "declared_source": None
+            if self.declared_source is None
+            else {"north": self.declared_source[0], "east": self.declared_source[1]},
+            "error": None
+            if self.error is None
+            else {"dN": self.error[0], "dE": self.error[1], "distance": self.error[2]},
+        }
+
+
+def _diff(a: float | None, b: float | None) -> float | None:
+    return None if a is None or b is None else a - b
+
+
+def _ratio(a: float | None, b: float | None) -> float | None:
+    return None if a is None or b is None or b == 0.0 else a / b
+
+
+def path_length(north: npt.NDArray[np.float64], east: npt.NDArray[np.float64], i0: int, i1: int) -> float:
+    """Sum of the step lengths between rows i0 and i1 (inclusive), m."""
+    if i1 <= i0:
+        return 0.0
+    return float(np.hypot(np.diff(north[i0 : i1 + 1]), np.diff(east[i0 : i1 + 1])).sum())
+
+
+def mission_metrics(
+    t: npt.ArrayLike,
+    north: npt.ArrayLike,
+    east: npt.ArrayLike,
+    detect: npt.ArrayLike,
+    behavior: npt.ArrayLike | None = None,
+    control: npt.ArrayLike | None = None,
+    declared_north: npt.ArrayLike | None = None,
+    declared_east: npt.ArrayLike | None = None,
+    source: tuple[float, float] | None = None,
+) -> MissionMetrics:
+    """Compute the paper's metrics from per-row arrays (columns of a mission log)."""
+    tt = np.asarray(t, dtype=float)
+    nn, ee = np.asarray(north, dtype=float), np.asarray(east, dtype=float)
+    det = np.asarray(detect, dtype=bool)
+    n = tt.size
+    beh = np.asarray(behavior, dtype=object) if behavior is not None else np.full(n, "", dtype=object)
+    amp_rows = np.flatnonzero(np.asarray(control, dtype=object) == "amp") if control is not None else np.arange(n)
+    first = int(amp_rows[0]) if amp_rows.size else 0
+    last = int(amp_rows[-1]) if amp_rows.size else n - 1
+
+    i_decl: int | None = None
+    declared: tuple[float, float] | None = None
+    if declared_north is not None and declared_east is not None:
+        dn, de = np.asarray(declared_north, dtype=float), np.asarray(declared_east, dtype=float)
+        filled = np.flatnonzero(np.isfinite(dn) & np.isfinite(de))
+        if filled.size:
+            i_decl = int(filled[0])
+            declared = (float(dn[i_decl]), float(de[i_decl]))
+
+    # Cycle boundaries: a return to find_plume after a detection in the current cycle.
+    starts, ends = [first], []
+    seen_detection = False
+    for i in range(first, (i_decl if i_decl is not None else last) + 1):
+        if det[i]:
+            seen_detection = True
+        elif seen_detection and beh[i] == "find_plume" and i > first and beh[i - 1] != "find_plume":
+            ends.append(i)
+            starts.append(i)
+            seen_detection = False
+    ends.append(i_decl if i_decl is not None else -1)
+
+    cycles = []
+    for k, (i0, i3) in enumerate(zip(starts, ends, strict=True)):
+        is_last = k == len(starts) - 1
+        stop = i3 if i3 >= 0 else last
+        hits = np.flatnonzero(det[i0 : stop + 1])
+        i1 = int(i0 + hits[0]) if hits.size else None
+        i2: int | None = None
+        if i1 is not None and declared is not None:
+            near = np.flatnonzero(
+                np.hypot(nn[i1 : stop + 1] - declared[0], ee[i1 : stop + 1] - declared[1]) <= SOURCE_FOUND_RADIUS_M
+            )
+            i2 = int(i1 + near[0]) if near.size else None
+        t0 = float(tt[i0])
+        t1 = float(tt[i1]) if i1 is not None else None
+        t2 = float(tt[i2]) if i2 is not None else None
+        t3 = float(tt[i3]) if i3 >= 0 else None
+        d0 = math.hypot(declared[0] - nn[i1], declared[1] - ee[i1]) if i1 is not None and declared is not None else None
+        d1 = path_length(nn, ee, i1, i2) if i1 is not None and i2 is not None else None
+        d2 = path_length(nn, ee, i2, i3) if i2 is not None and i3 >= 0 else None
+        d3 = None if d1 is None or d2 is None else d1 + d2
+        cycles.append(Cycle(
+            t0=t0, t1=t1, t2=t2, t3=t3,
+            T_F=_diff(t1, t0), T_T=_diff(t2, t1), T_D=_diff(t3, t2), T_total=_diff(t3, t0),
+            D0=d0, D1=d1, D2=d2, D3=d3, D1_over_D0=_ratio(d1, d0), D1_over_D3=_ratio(d1, d3),
+            declared=is_last and i_decl is not None,
+        ))  # fmt: skip
+
+    error = None
+    if declared is not None and source is not None:
+        dn_, de_ = declared[0] - source[0], declared[1] - source[1]
+        error = (dn_, de_, math.hypot(dn_, de_))
+    return MissionMetrics(cycles=cycles, declared_source=declared, error=error)

@@ -1,0 +1,123 @@
+"""Scenario file v1 (TOML): a mission and the world to fly it in.
+
+A scenario file is a mission file (``[oparea]``, ``[mission]``, ``[planner]``; see ``docs/mission-file.md``)
+plus a ``[world]`` table (see :mod:`plumetrace.world.scenario`) and:
+
+``[scenario]``
+    ``name``; ``description``; ``duration_s`` the run stops there at the latest [s]; ``launch`` [north, east] and
+    ``launch_heading_deg`` where Mission A starts (default: the mission's start, heading 0); ``rendezvous``
+    [north, east] where Mission A takes the vehicle after the hand-back (default: the launch point);
+    ``plume_dt_s`` the flow and plume step [s]; ``spinup_s`` how long the plume develops before the run [s];
+    ``domain_margin_m`` how far the simulated box reaches beyond the OpArea, source, launch and rendezvous [m].
+
+Every key is checked before anything runs. Bundled presets live in ``plumetrace/data/scenarios``; the default,
+``MSN008r1``, is modelled on the paper's mission of that name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from plumetrace.config import Section, load_toml
+from plumetrace.errors import ConfigError
+from plumetrace.missionfile import mission_from_dict
+from plumetrace.planner.params import Mission
+from plumetrace.world.scenario import WorldSpec, check_world, read_world
+
+SCENARIO_DIR = Path(__file__).resolve().parent / "data" / "scenarios"
+DEFAULT_SCENARIO = "MSN008r1"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A world and a mission; N-E metres about the mission's N-E origin, times in s."""
+
+    name: str
+    description: str
+    mission: Mission
+    world: WorldSpec
+    launch: tuple[float, float]
+    launch_heading_deg: float = 0.0
+    rendezvous: tuple[float, float] | None = None
+    duration_s: float = 1800.0
+    plume_dt_s: float = 1.0
+    spinup_s: float = 1500.0
+    domain_margin_m: float = 80.0
+    text: str = ""
+    """The scenario file as written (kept in the log's metadata)."""
+
+    @property
+    def rendezvous_point(self) -> tuple[float, float]:
+        return self.rendezvous if self.rendezvous is not None else self.launch
+
+    @property
+    def domain(self) -> tuple[float, float, float, float]:
+        """(north_min, north_max, east_min, east_max) of the simulated box, m."""
+        pts = [*self.mission.oparea.corners_ne(), self.world.source, self.launch, self.rendezvous_point]
+        m = self.domain_margin_m
+        return (
+            min(p[0] for p in pts) - m,
+            max(p[0] for p in pts) + m,
+            min(p[1] for p in pts) - m,
+            max(p[1] for p in pts) + m,
+        )
+
+    def replace(self, **changes: Any) -> Scenario:
+        return dataclasses.replace(self, **changes)
+
+
+def preset_names() -> list[str]:
+    """Names of the bundled scenarios."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+
+
+def preset_description(name: str) -> str:
+    """The one-line description of a bundled scenario."""
+    with (SCENARIO_DIR / f"{name}.toml").open("rb") as fh:
+        return str(tomllib.load(fh).get("scenario", {}).get("description", ""))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Read and validate a scenario file, or a bundled preset by name (e.g. ``MSN008r1``)."""
+    p = Path(name_or_path)
+    if not p.is_file():
+        preset = SCENARIO_DIR / f"{name_or_path}.toml"
+        if not preset.is_file():
+            raise ConfigError(
+                "--scenario",
+                str(name_or_path),
+                f"no such file, and not a preset (presets: {', '.join(preset_names())})",
+            )
+        p = preset
+    doc = load_toml(p)
+    return scenario_from_dict(doc, source=str(p), text=p.read_text(encoding="utf-8"))
+
+
+def scenario_from_dict(doc: dict[str, Any], source: str | None = None, text: str = "") -> Scenario:
+    """Build a :class:`Scenario` from a parsed scenario file; raises :class:`ConfigError` on any bad key."""
+    root = Section(doc, "", source)
+    mission = mission_from_dict({k: root.raw(k) for k in ("oparea", "mission", "planner") if k in doc}, source)
+    world = read_world(root.section("world", required=True))
+    s = root.section("scenario", required=True)
+    scenario = Scenario(
+        name=s.string("name"),
+        description=s.string("description", ""),
+        mission=mission,
+        world=world,
+        launch=s.point("launch", mission.start),
+        launch_heading_deg=s.number("launch_heading_deg", 0.0, lo=-360.0, hi=360.0, unit="deg"),
+        rendezvous=s.point("rendezvous") if s.has("rendezvous") else None,
+        duration_s=s.number("duration_s", 1800.0, lo=1.0, hi=1e6, unit="s"),
+        plume_dt_s=s.number("plume_dt_s", 1.0, lo=0.05, hi=5.0, unit="s"),
+        spinup_s=s.number("spinup_s", 1500.0, lo=0.0, hi=1e5, unit="s"),
+        domain_margin_m=s.number("domain_margin_m", 80.0, lo=10.0, hi=1e4, unit="m"),
+        text=text,
+    )
+    s.finish()
+    root.finish()
+    check_world(world, scenario.domain, source)
+    return scenario

@@ -1,0 +1,81 @@
+"""A finished simulated run on disk and on the terminal: its log, figure and summary."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, TextIO
+
+from plumetrace import log as mission_log
+from plumetrace.plots import trajectory_figure
+from plumetrace.sim import SimResult
+
+
+def summary_dict(result: SimResult) -> dict[str, Any]:
+    """The run's summary: how it ended, the declaration and its error, and the paper's metrics per cycle."""
+    m = result.metrics
+    return {
+        "scenario": result.scenario.name,
+        "seed": result.seed,
+        "status": result.status,
+        "message": result.message,
+        "handback_reason": result.handback_reason,
+        "declared": result.declared,
+        "declaration_t": None if result.declaration is None else result.declaration.t,
+        "true_source": {"north": result.scenario.world.source[0], "east": result.scenario.world.source[1]},
+        **m.as_dict(),
+        "sim_s": result.sim_s,
+        "wall_s": result.wall_s,
+        "counters": result.counters,
+    }
+
+
+def write_run(result: SimResult, out_dir: Path) -> dict[str, Path]:
+    """Write ``log.parquet``, ``trajectory.png`` and ``summary.json`` into ``out_dir``; return their paths."""
+    paths = {"log": out_dir / "log.parquet", "figure": out_dir / "trajectory.png", "summary": out_dir / "summary.json"}
+    mission_log.write_log(result.table(), paths["log"])
+    title = f"{result.scenario.name}, seed {result.seed}: " + (
+        f"declared at t = {result.declaration.t:.0f} s" if result.declaration else "no declaration"
+    )
+    trajectory_figure(
+        result.columns,
+        result.scenario.mission.oparea,
+        source=result.scenario.world.source,
+        title=title,
+        out=paths["figure"],
+    )
+    paths["summary"].write_text(json.dumps(summary_dict(result), indent=2) + "\n", encoding="utf-8")
+    return paths
+
+
+def _fmt(value: float | None, unit: str = "s") -> str:
+    return "-" if value is None else f"{value:.1f} {unit}"
+
+
+def print_summary(result: SimResult, paths: dict[str, Path], out: TextIO) -> None:
+    """A few lines a person reads after a run."""
+    s = result.scenario
+    print(
+        f"{s.name}, seed {result.seed}: {result.message} "
+        f"({result.sim_s:.0f} s simulated in {result.wall_s:.1f} s, {result.sim_s / result.wall_s:.0f}x real time)",
+        file=out,
+    )
+    if result.declaration is not None and result.metrics.error is not None:
+        dn, de, dist = result.metrics.error
+        d = result.declaration
+        print(
+            f"  declared source at N {d.north:.1f} m, E {d.east:.1f} m (t = {d.t:.1f} s); true source "
+            f"N {s.world.source[0]:.1f}, E {s.world.source[1]:.1f}: error {dist:.1f} m (dN {dn:+.1f}, dE {de:+.1f})",
+            file=out,
+        )
+    else:
+        print("  no source declaration", file=out)
+    for i, c in enumerate(result.metrics.cycles, start=1):
+        print(
+            f"  cycle {i}: find T_F {_fmt(c.T_F)}, trace T_T {_fmt(c.T_T)}, declare T_D {_fmt(c.T_D)}, "
+            f"total {_fmt(c.T_total)}; D0 {_fmt(c.D0, 'm')}, D1 {_fmt(c.D1, 'm')}, D2 {_fmt(c.D2, 'm')}",
+            file=out,
+        )
+    if result.handback_reason:
+        print(f"  AMP handed back: {result.handback_reason}", file=out)
+    print(f"  log {paths['log']}, figure {paths['figure']}, summary {paths['summary']}", file=out)

@@ -1,0 +1,164 @@
+"""The world part of a scenario file: ``[world.*]`` tables, and building the world they describe.
+
+``[world.flow]``
+    ``kind = "meander"`` (keys of :class:`~plumetrace.world.flow.MeanderingFlow`) or ``"uniform"``
+    (``mean_speed`` m/s, ``mean_direction_deg`` compass deg the water moves toward).
+``[world.plume]``
+    ``source`` [north, east] m and the keyword options of :class:`~plumetrace.world.plume.FilamentPlume`.
+``[world.vehicle]``, ``[world.fluorometer]``, ``[world.adcp]``, ``[world.navigation]``
+    the fields of :class:`VehicleParams`, :class:`FluorometerParams`, :class:`ADCPParams`, :class:`LBLParams`.
+
+The mission half of a scenario (OpArea, start, planner) is read by :mod:`plumetrace.scenario`, so this package
+never imports the planner.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from plumetrace.config import Section
+from plumetrace.errors import ConfigError
+from plumetrace.world.flow import Flow, MeanderingFlow, UniformFlow
+from plumetrace.world.navigation import LBLNavigation, LBLParams
+from plumetrace.world.plume import FilamentPlume, spin_up
+from plumetrace.world.sensors import ADCP, ADCPParams, Fluorometer, FluorometerParams
+from plumetrace.world.vehicle import Vehicle, VehicleParams
+
+#: Constructor arguments a file cannot set (the simulator supplies them).
+_SUPPLIED = {"flow", "source", "domain", "box", "rng", "t0", "capacity", "spinup_s", "self"}
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    """Everything about the simulated ocean and vehicle; N-E metres, s, m/s."""
+
+    source: tuple[float, float]
+    flow_kind: str = "meander"
+    flow_options: dict[str, Any] = field(default_factory=dict)
+    plume_options: dict[str, Any] = field(default_factory=dict)
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    fluorometer: FluorometerParams = field(default_factory=FluorometerParams)
+    adcp: ADCPParams = field(default_factory=ADCPParams)
+    navigation: LBLParams = field(default_factory=LBLParams)
+
+
+@dataclass
+class World:
+    """The built world, ready for the simulator's clock."""
+
+    flow: Flow
+    plume: FilamentPlume
+    vehicle: Vehicle
+    navigation: LBLNavigation
+    fluorometer: Fluorometer
+    adcp: ADCP
+
+
+def read_world(world: Section) -> WorldSpec:
+    """Read and check the ``[world]`` table and its sub-tables."""
+    flow = world.section("flow")
+    kind = flow.string("kind", "meander", choices=("meander", "uniform"))
+    if kind == "meander":
+        flow_options = _options(flow, MeanderingFlow.__init__)
+    else:
+        flow_options = {
+            "mean_speed": flow.number("mean_speed", 0.075, lo=0.0, hi=5.0, unit="m/s"),
+            "mean_direction_deg": flow.number("mean_direction_deg", 135.0, unit="deg"),
+        }
+        flow.finish()
+    plume = world.section("plume", required=True)
+    source = plume.point("source")
+    plume_options = _options(plume, FilamentPlume.__init__)
+    params = {
+        name: _dataclass(world.section(name), cls)
+        for name, cls in (
+            ("vehicle", VehicleParams),
+            ("fluorometer", FluorometerParams),
+            ("adcp", ADCPParams),
+            ("navigation", LBLParams),
+        )
+    }
+    world.finish()
+    return WorldSpec(source=source, flow_kind=kind, flow_options=flow_options, plume_options=plume_options, **params)
+
+
+def build_world(
+    spec: WorldSpec,
+    domain: tuple[float, float, float, float],
+    launch: tuple[float, float],
+    launch_heading_deg: float,
+    seed: int,
+    *,
+    spinup_s: float = 0.0,
+    plume_dt_s: float = 1.0,
+) -> World:
+    """Build the world in the box ``domain`` (north_min, north_max, east_min, east_max), the vehicle at rest at
+    ``launch``; the plume is developed for ``spinup_s`` s first. Every component draws from its own stream of
+    ``numpy.random.SeedSequence(seed)``, so the same seed gives the same world."""
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
+    flow: Flow
+    if spec.flow_kind == "meander":
+        flow = MeanderingFlow(domain, streams[0], **spec.flow_options)
+    else:
+        flow = UniformFlow.toward(spec.flow_options["mean_direction_deg"], spec.flow_options["mean_speed"])
+    plume = FilamentPlume(flow, spec.source, domain, streams[1], **spec.plume_options)
+    if spinup_s > 0.0:
+        spin_up(plume, flow, spinup_s, plume_dt_s)
+        flow.t = plume.t = 0.0
+    vehicle = Vehicle(spec.vehicle, launch[0], launch[1], launch_heading_deg)
+    navigation = LBLNavigation(spec.navigation, streams[2], launch[0], launch[1])
+    fluorometer = Fluorometer(spec.fluorometer, plume.concentration, streams[3])
+    adcp = ADCP(spec.adcp, streams[4])
+    return World(flow, plume, vehicle, navigation, fluorometer, adcp)
+
+
+def check_world(spec: WorldSpec, domain: tuple[float, float, float, float], source: str | None = None) -> None:
+    """Run the world constructors' own range checks now, so that a bad file is refused before anything runs."""
+    try:
+        build_world(spec, domain, spec.source, 0.0, 0)
+    except ConfigError as exc:
+        section = "world.flow" if exc.key in spec.flow_options else "world.plume"
+        key = exc.key if exc.key.startswith("world.") else f"{section}.{exc.key}"
+        raise ConfigError(key, exc.value, exc.allowed, source) from None
+    except ValueError as exc:
+        raise ConfigError("world", "(the scenario's world)", str(exc), source) from None
+
+
+def _options(s: Section, constructor: Callable[..., Any]) -> dict[str, Any]:
+    """Keyword options of ``constructor`` set in section ``s`` (numbers only), type-checked; defaults omitted."""
+    out: dict[str, Any] = {}
+    for name, param in inspect.signature(constructor).parameters.items():
+        if name in _SUPPLIED or param.kind is not inspect.Parameter.KEYWORD_ONLY or not s.has(name):
+            continue
+        if isinstance(param.default, int) and not isinstance(param.default, float | bool):
+            out[name] = s.integer(name)
+        else:
+            out[name] = s.number(name)
+    s.finish()
+    return out
+
+
+def _dataclass(s: Section, cls: type) -> Any:
+    """An instance of the parameter dataclass ``cls`` from section ``s``; its own checks name the key."""
+    values: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        if not s.has(f.name):
+            continue
+        default = f.default
+        if isinstance(default, bool):
+            values[f.name] = s.boolean(f.name, default)
+        elif isinstance(default, int) and not isinstance(default, float):
+            values[f.name] = s.integer(f.name)
+        else:
+            values[f.name] = s.number(f.name)
+    s.finish()
+    try:
+        return cls(**values)
+    except ConfigError as exc:
+        raise ConfigError(f"{s.path}.{exc.key}", exc.value, exc.allowed, s.source) from None
