@@ -28,9 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from plumetrace.validation import check_range
 from plumetrace.errors import ConfigError
 from plumetrace.frames import compass_deg
+from plumetrace.validation import check_range
 from plumetrace.world.sensors import TIME_EPS_S, RandomStream
 
 _RAD = math.pi / 180.0

@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from plumetrace.validation import check_range
 from plumetrace.frames import compass_deg, wrap_deg
+from plumetrace.validation import check_range
 
 _DEG = 180.0 / math.pi
 _RAD = math.pi / 180.0
