@@ -264,3 +264,58 @@ def test_lat_lon_navigation_and_declaration_coordinates() -> None:
     amp.handle(Nav(t=1.0, lat=lat, lon=lon, heading=0.0))
     assert mission.oparea.to_ne(amp.percept.x, amp.percept.y) == pytest.approx((49.7, -97.8), abs=1e-6)
     assert isinstance(amp.command, Command)
+
+
+def test_cloverleaf_near_the_boundary_stays_inside_the_oparea() -> None:
+    d = started()
+    d.second(-48.0, 47.0, samples=(1.0,) + (0.0,) * 8)  # last detection 3 m inside the east boundary
+    for _ in range(10):
+        d.second(-48.0, 47.0)
+    assert d.commands()[-1].behavior == "reacquire"
+    area = d.amp.mission.oparea
+    assert all(area.contains(x, y) for x, y in d.amp.reacquire.waypoints)
+    assert any(y == area.y_max for _, y in d.amp.reacquire.waypoints)  # a leaf was cut at the boundary
+
+
+def test_start_outside_the_oparea_is_a_config_error() -> None:
+    from plumetrace.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"mission\.start"):
+        make_mission(start=(150.0, 0.0))
+
+
+def test_nothing_is_declared_after_the_hand_back() -> None:
+    d = started(find_timeout_s=3.0)
+    for _ in range(5):
+        d.second(0.0, 0.0)
+    assert d.commands()[-1].control == "mission_a"
+    for pos in ((-40.0, 0.0), (-41.0, 1.0), (-40.5, -1.0)):  # a declaration pattern, too late
+        d.second(*pos, samples=(1.0,) + (0.0,) * 8)
+        for _ in range(10):
+            d.second(0.0, 30.0)
+    assert not [o for o in d.outputs if isinstance(o, Declaration)]
+    assert {c.control for c in d.commands()[-30:]} == {"mission_a"}
+
+
+def test_catch_up_counts_cycles_exactly_at_float_edges() -> None:
+    amp = AdaptiveMissionPlanner(make_mission())
+    amp.handle(Nav(t=0.1, north=0.0, east=0.0, heading=0.0))
+    out = amp.handle(Nav(t=70.0999999999999, north=0.0, east=0.0, heading=0.0))
+    assert len(out) == 1 and "68 planning cycles skipped" in out[0].note  # cycles 1..68 of 69 due
+    assert out[0].t == pytest.approx(70.1 - 1.0)  # the cycle at 70.1 is not due yet
+
+
+def test_find_plume_timeout_runs_without_a_flow_estimate() -> None:
+    d = Driver(make_mission(find_timeout_s=5.0))
+    for _ in range(8):
+        d.second(0.0, 0.0)
+    assert d.commands()[-1].control == "mission_a" and "timed out" in d.commands()[-1].note
+
+
+def test_track_out_on_the_last_detection_point_keeps_a_defined_offset() -> None:
+    d = started()
+    d.second(0.0, 0.0, samples=(1.0,) + (0.0,) * 8)
+    d.second(0.0, 0.0)
+    d.second(0.0, 0.0)  # Track-Out with the vehicle exactly on (x_last, y_last): phi undefined
+    cmd = d.commands()[-1]
+    assert cmd.behavior == "track_out" and angle_close(cmd.heading, 190.0)  # beta = +10 (sign(0) = +1)

@@ -117,8 +117,8 @@ def test_good_mission_file(tmp_path: Path) -> None:
         (("lambda_s = 6.0", "n_re = 2.5"), "planner.n_re = 2.5: must be a whole number"),
         (("lambda_s = 6.0", "d_leaf_m = 7.0"), "planner.d_leaf_m = 7.0: must be greater than planner.turning_radius_m"),
         (("lambda_s = 6.0", 'beta_deg = "ten"'), "planner.beta_deg = 'ten': must be a number"),
-        (("speed = 1.5", "speed = 0"), "mission.speed = 0.0: must be a finite number in (0, 10] m/s"),
-        (("speed = 1.5\n", ""), "mission.speed = None: is required but missing"),
+        (("speed = 1.5", "speed = 0"), "mission.speed = 0: must be a finite number in (0, 10] m/s"),
+        (("speed = 1.5\n", ""), "mission.speed: is required but missing"),
         (("start = [0.0, 0.0]", "start = [0.0]"), "mission.start = [0.0]: must be a pair"),
         (("[100.0, 50.0], [-100.0, 50.0]", "[-100.0, 50.0], [100.0, 50.0]"), "oparea.corners"),
         (("[-100.0, -50.0]]", "[-100.0, -40.0]]"), "oparea.corners"),
@@ -131,3 +131,35 @@ def test_bad_mission_files_name_key_value_and_range(tmp_path: Path, edit, messag
     assert main(["backseat", "--mission", str(path)]) == 2
     err = capsys.readouterr().err
     assert message in err, err
+
+
+def test_huge_numbers_are_skipped_not_fatal() -> None:
+    assert "not finite" in decode('{"type":"chem","t":1,"value":1' + "0" * 400 + "}")
+    assert "malformed JSON" in decode('{"type":"chem","t":1,"value":1' + "0" * 5000 + "}")
+    amp = AdaptiveMissionPlanner(load_mission("MSN007r2-MSN009"))
+    assert amp.handle(Chem(t=1.0, value=10**400))[0].reason.endswith("is not finite")
+
+
+@pytest.mark.parametrize(
+    ("oparea", "message"),
+    [
+        (
+            "corners = [[100.0, -50.0], [100.0, 50.0], [-100.0, 50.0], [-100.0, -50.0]]\norigin_latlon = [95.0, 0.0]",
+            "oparea.origin_latlon = [95.0, 0.0]: origin latitude",
+        ),
+        (
+            "corners_latlon = [[100.0, -118.5], [32.9, -118.4], [32.8, -118.4], [32.8, -118.5]]",
+            "oparea.corners_latlon[0] = [100.0, -118.5]: latitude must lie in (-90, 90)",
+        ),
+        ("", "oparea.corners: give exactly one of corners"),
+    ],
+)
+def test_bad_geodetic_oparea_names_the_right_key(tmp_path: Path, capsys, oparea, message) -> None:
+    text = GOOD.replace("corners = [[100.0, -50.0], [100.0, 50.0], [-100.0, 50.0], [-100.0, -50.0]]", oparea)
+    assert main(["backseat", "--mission", str(write(tmp_path, text))]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_integer_values_are_shown_as_written(tmp_path: Path, capsys) -> None:
+    assert main(["backseat", "--mission", str(write(tmp_path, GOOD.replace("lambda_s = 6.0", "m_points = 2")))]) == 2
+    assert "planner.m_points = 2: must be a finite number in [3, inf)" in capsys.readouterr().err

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from plumetrace.errors import ConfigError
+from plumetrace.errors import MISSING, ConfigError
 from plumetrace.validation import as_point, check_range
 
 
@@ -52,7 +52,7 @@ class Section:
         self._used.add(key)
         if key not in self.table:
             if required:
-                raise ConfigError(self._key(key), None, "is required but missing", self.source)
+                raise ConfigError(self._key(key), MISSING, "is required but missing", self.source)
             return default
         return self.table[key]
 
@@ -77,7 +77,7 @@ class Section:
             raise ConfigError(self._key(key), value, "must be a number", self.source)
         check_range(
             self._key(key),
-            float(value),
+            value,
             lo,
             hi,
             lo_open=lo_open,
@@ -92,7 +92,7 @@ class Section:
         value = self.raw(key, default, required=default is None)
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(self._key(key), value, "must be a whole number", self.source)
-        check_range(self._key(key), float(value), lo, hi, source=self.source)
+        check_range(self._key(key), value, lo, hi, source=self.source)
         return int(value)
 
     def boolean(self, key: str, default: bool) -> bool:

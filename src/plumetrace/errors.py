@@ -3,6 +3,15 @@
 from __future__ import annotations
 
 
+class _Missing:
+    def __repr__(self) -> str:
+        return "<missing>"
+
+
+#: The value of a required key that is not there (the message then omits "= value").
+MISSING: object = _Missing()
+
+
 class ConfigError(ValueError):
     """A user-written file or parameter is invalid.
 
@@ -16,7 +25,8 @@ class ConfigError(ValueError):
         self.allowed = allowed
         self.source = source
         where = f"{source}: " if source else ""
-        super().__init__(f"{where}{key} = {value!r}: {allowed}")
+        shown = "" if value is MISSING else f" = {value!r}"
+        super().__init__(f"{where}{key}{shown}: {allowed}")
 
 
 class GeometryError(ValueError):

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from plumetrace.config import Section, load_toml
-from plumetrace.errors import ConfigError, GeometryError
+from plumetrace.errors import MISSING, ConfigError, GeometryError
 from plumetrace.frames import GeodeticFrame, OpArea, oparea_from_latlon
 from plumetrace.planner.params import Mission, PlannerParams
 
@@ -50,24 +50,35 @@ def mission_from_dict(doc: dict[str, Any], source: str | None = None) -> Mission
 
 def read_oparea(s: Section) -> tuple[OpArea, GeodeticFrame | None]:
     """The ``[oparea]`` table: ``corners`` (N-E m) or ``corners_latlon`` (deg), optional ``origin_latlon``."""
-    origin = s.point("origin_latlon") if s.has("origin_latlon") else None
+    frame: GeodeticFrame | None = None
+    if s.has("origin_latlon"):
+        lat, lon = s.point("origin_latlon")
+        try:
+            frame = GeodeticFrame(lat, lon)
+        except GeometryError as exc:
+            raise ConfigError(f"{s.path}.origin_latlon", [lat, lon], str(exc), s.source) from None
     if s.has("corners") == s.has("corners_latlon"):
         raise ConfigError(
             f"{s.path}.corners",
-            s.table.get("corners"),
+            s.table.get("corners", MISSING),
             "give exactly one of corners (N-E m) and corners_latlon (deg)",
             s.source,
         )
+    key = "corners" if s.has("corners") else "corners_latlon"
+    corners = s.points(key, count=4)
+    s.finish()
+    if key == "corners_latlon":
+        for i, (lat, lon) in enumerate(corners):
+            if not (-90.0 < lat < 90.0 and -180.0 <= lon <= 360.0):
+                raise ConfigError(
+                    f"{s.path}.corners_latlon[{i}]",
+                    [lat, lon],
+                    "latitude must lie in (-90, 90) deg and longitude in [-180, 360] deg",
+                    s.source,
+                )
     try:
-        if s.has("corners"):
-            corners = s.points("corners", count=4)
-            s.finish()
-            geodetic = GeodeticFrame(*origin) if origin is not None else None
-            return OpArea.from_corners(corners), geodetic
-        corners = s.points("corners_latlon", count=4)
-        s.finish()
-        area, frame = oparea_from_latlon(corners, origin)
-        return area, frame
+        if key == "corners":
+            return OpArea.from_corners(corners), frame
+        return oparea_from_latlon(corners, None if frame is None else (frame.lat0, frame.lon0))
     except GeometryError as exc:
-        key = "corners" if s.has("corners") else "corners_latlon"
-        raise ConfigError(f"{s.path}.{key}", s.table.get(key), str(exc), s.source) from None
+        raise ConfigError(f"{s.path}.{key}", s.table[key], str(exc), s.source) from None

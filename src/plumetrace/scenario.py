@@ -56,14 +56,15 @@ class Scenario:
 
     @property
     def domain(self) -> tuple[float, float, float, float]:
-        """(north_min, north_max, east_min, east_max) of the simulated box, m."""
-        pts = [*self.mission.oparea.corners_ne(), self.world.source, self.launch, self.rendezvous_point]
+        """(north_min, north_max, east_min, east_max) of the simulated box: the OpArea's bounding box widened by
+        ``domain_margin_m`` on every side, m."""
+        corners = self.mission.oparea.corners_ne()
         m = self.domain_margin_m
         return (
-            min(p[0] for p in pts) - m,
-            max(p[0] for p in pts) + m,
-            min(p[1] for p in pts) - m,
-            max(p[1] for p in pts) + m,
+            min(c[0] for c in corners) - m,
+            max(c[0] for c in corners) + m,
+            min(c[1] for c in corners) - m,
+            max(c[1] for c in corners) + m,
         )
 
     def replace(self, **changes: Any) -> Scenario:
@@ -119,5 +120,11 @@ def scenario_from_dict(doc: dict[str, Any], source: str | None = None, text: str
     )
     s.finish()
     root.finish()
+    n0, n1, e0, e1 = scenario.domain
+    for key, point in (("world.plume.source", world.source), ("scenario.launch", scenario.launch),
+                       ("scenario.rendezvous", scenario.rendezvous_point)):
+        if not (n0 <= point[0] <= n1 and e0 <= point[1] <= e1):
+            raise ConfigError(key, list(point), f"must lie in the simulated box, north [{n0:.0f}, {n1:.0f}] m and "
+                              f"east [{e0:.0f}, {e1:.0f}] m (the OpArea plus scenario.domain_margin_m)", source)
     check_world(world, scenario.domain, source)
     return scenario

@@ -8,6 +8,14 @@ from typing import Any
 from plumetrace.errors import ConfigError
 
 
+def is_finite(value: float) -> bool:
+    """``math.isfinite`` that says False, not OverflowError, for an integer too large for a float."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def _fmt_range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
     left = "(" if lo_open or lo is None else "["
     right = ")" if hi_open or hi is None else "]"
@@ -28,7 +36,7 @@ def check_range(
     unit: str = "",
 ) -> None:
     """Raise :class:`ConfigError` unless ``value`` is finite and inside the given interval."""
-    bad = not math.isfinite(value)
+    bad = not is_finite(value)
     if lo is not None:
         bad = bad or value < lo or (lo_open and value == lo)
     if hi is not None:
@@ -43,7 +51,7 @@ def as_point(key: str, value: Any, source: str | None = None) -> tuple[float, fl
     ok = (
         isinstance(value, list | tuple)
         and len(value) == 2
-        and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+        and all(isinstance(v, int | float) and not isinstance(v, bool) and is_finite(v) for v in value)
     )
     if not ok:
         raise ConfigError(key, value, "must be a pair of finite numbers [a, b]", source)

@@ -7,7 +7,6 @@ planner output into a line. Unknown fields are ignored; nothing here raises on b
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import asdict
 from typing import Any
 
@@ -20,6 +19,7 @@ from plumetrace.planner.messages import (
     Nav,
     OutputMessage,
 )
+from plumetrace.validation import is_finite
 
 _NAV_OPTIONAL = ("north", "east", "lat", "lon", "speed", "altitude", "v_north", "v_east")
 
@@ -28,7 +28,7 @@ def decode(line: str) -> InputMessage | str:
     """Parse one line; return the message, or a string saying why the line was skipped."""
     try:
         obj = json.loads(line)
-    except (json.JSONDecodeError, RecursionError) as exc:
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError is a ValueError, as is a 5000-digit integer
         return f"malformed JSON ({exc.__class__.__name__}: {exc})"
     if not isinstance(obj, dict):
         return "a message must be a JSON object"
@@ -62,7 +62,7 @@ def _num(obj: dict[str, Any], key: str) -> float:
     value = obj[key]
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise _FieldError(f"field {key!r} = {value!r} is not a number")
-    if not math.isfinite(value):
+    if not is_finite(value):
         raise _FieldError(f"field {key!r} = {value!r} is not finite")
     return float(value)
 

@@ -36,6 +36,7 @@ from plumetrace.planner.messages import (
 from plumetrace.planner.params import Mission
 from plumetrace.planner.perception import Percept, Perception
 from plumetrace.planner.subsumption import arbitrate
+from plumetrace.validation import is_finite
 
 #: More planning cycles than this falling due at once (a gap in the stream) are skipped, all but the last.
 MAX_CATCH_UP_CYCLES = 60
@@ -52,7 +53,7 @@ class AdaptiveMissionPlanner:
         self.move_to_field = MoveToField(area.to_planning(*mission.start), prm.arrive_radius_m)
         self.find_plume = FindPlume(area, prm.dtheta_up_deg, prm.dtheta_down_deg, prm.find_timeout_s)
         self.maintain_plume = MaintainPlume(prm.beta_deg)
-        self.reacquire = Reacquire(prm.d_leaf_m, prm.n_re)
+        self.reacquire = Reacquire(area, prm.d_leaf_m, prm.n_re)
         self.declare_source = DeclareSource(
             prm.m_points, prm.epsilon_m, area.to_planning(*mission.home), prm.arrive_radius_m
         )
@@ -74,19 +75,23 @@ class AdaptiveMissionPlanner:
         problem = self._check(message)
         if problem is not None:
             t = getattr(message, "t", None)
-            return [Rejected(t if isinstance(t, int | float) and math.isfinite(t) else None, problem)]
+            return [Rejected(float(t) if isinstance(t, int | float) and is_finite(t) else None, problem)]
         t = float(message.t)
         out: list[OutputMessage] = []
         if self._t_first is None:
             self._t_first = t
         self._last_t = t
         period = self.mission.params.planning_period_s
-        due = math.floor((t - self._t_first) / period + 1e-9) - self._cycle_index + 1
+        last_due = math.floor((t - self._t_first) / period)  # the last cycle k with t_first + k * period <= t
+        while self._t_first + (last_due + 1) * period <= t:
+            last_due += 1
+        while last_due >= self._cycle_index and self._t_first + last_due * period > t:
+            last_due -= 1
         skipped = 0
-        if due > MAX_CATCH_UP_CYCLES:
-            skipped = due - 1
-            self._cycle_index += skipped
-        while self._t_first + self._cycle_index * period <= t:
+        if last_due - self._cycle_index + 1 > MAX_CATCH_UP_CYCLES:
+            skipped = last_due - self._cycle_index
+            self._cycle_index = last_due
+        while self._cycle_index <= last_due:
             out.extend(self._cycle(self._t_first + self._cycle_index * period, skipped))
             self._cycle_index += 1
             skipped = 0
@@ -103,7 +108,7 @@ class AdaptiveMissionPlanner:
                     return f"flow frame {v!r} must be 'earth' or 'vehicle'"
             elif v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
                 return f"field {f.name!r} = {v!r} is not a number"
-            elif v is not None and not math.isfinite(v):
+            elif v is not None and not is_finite(v):
                 return f"field {f.name!r} = {v!r} is not finite"
         if self._last_t is not None and m.t < self._last_t:
             return f"timestamp {m.t} is older than the last accepted one ({self._last_t})"
@@ -143,6 +148,9 @@ class AdaptiveMissionPlanner:
         if p is None:
             return []
         self.percept = p
+        if self.hand_back.reason is not None:  # handed back for good: Mission A steers, nothing else runs
+            self.command = self._command(t, self.hand_back.propose(p), p, skipped)
+            return [self.command]
         self.safety.update(p)
         self.maintain_plume.update(p)
         self.move_to_field.update(p, plume_contact=self.maintain_plume.active)

@@ -34,7 +34,7 @@ class ParamSpec:
             raise ConfigError(key, value, "must be a whole number" if self.kind is int else "must be a number", source)
         check_range(
             key,
-            float(value),
+            value,
             self.lo,
             self.hi,
             lo_open=self.lo_open,
@@ -161,3 +161,9 @@ class Mission:
         for key, point in (("mission.start", self.start), ("mission.home", self.home)):
             if len(point) != 2 or not all(math.isfinite(v) for v in point):
                 raise ConfigError(key, point, "must be a pair of finite numbers [north, east] in m")
+        if not self.oparea.contains(*self.oparea.to_planning(*self.start)):
+            raise ConfigError(
+                "mission.start",
+                list(self.start),
+                "must lie inside the OpArea (Move-To-Field takes the vehicle to a location in it)",
+            )

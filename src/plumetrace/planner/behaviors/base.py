@@ -28,6 +28,9 @@ class Blocked:
     reason: str
 
 
-def heading_to(x: float, y: float, x_target: float, y_target: float) -> float:
-    """Go-To-Goal heading theta = atan2(y_target - y, x_target - x), planning degrees (Section IV-D)."""
+def heading_to(x: float, y: float, x_target: float, y_target: float) -> float | None:
+    """Go-To-Goal heading theta = atan2(y_target - y, x_target - x), planning degrees (Section IV-D);
+    ``None`` (hold the current heading) when the vehicle is on the target, where the direction is undefined."""
+    if x_target == x and y_target == y:
+        return None
     return direction_deg(x_target - x, y_target - y)

@@ -50,10 +50,10 @@ class DeclareSource:
 
     def update(self, p: Percept, points: Sequence[tuple[float, float]]) -> None:
         self.declared_now = False
+        if self.declared is None and p.flow is not None:
+            self.declared = estimate_source(points, p.flow, self.m_points, self.epsilon)
+            self.declared_now = self.declared is not None
         if self.declared is None:
-            if p.flow is not None:
-                self.declared = estimate_source(points, p.flow, self.m_points, self.epsilon)
-                self.declared_now = self.declared is not None
             return
         if not self.heading_home and math.dist((p.x, p.y), self.declared) <= self.arrive_radius:
             self.heading_home = True

@@ -30,7 +30,7 @@ class FindPlume:
         self.dtheta_down = dtheta_down
         self.timeout = timeout
         self.active = False
-        self.activated_at: float | None = None
+        self.activated_at = 0.0  # s, time of the latest activation
         self.eta_sign: int | None = None  # +1: heading for +y, -1: for -y
         self.dtheta: float | None = None
         self.timed_out = False
@@ -44,6 +44,7 @@ class FindPlume:
             self.active = True
             self.activated_at = p.t
             self.eta_sign = self.dtheta = None
+        self.timed_out = p.t - self.activated_at >= self.timeout  # counted with or without a flow estimate
         if p.flow_dir is None:
             return
         a = self.oparea
@@ -58,8 +59,6 @@ class FindPlume:
             self.dtheta = self.dtheta_up
         if p.y < a.y_min or p.y > a.y_max:
             self.eta_sign = sign(0.5 * (a.y_min + a.y_max) - p.y)
-        assert self.activated_at is not None
-        self.timed_out = p.t - self.activated_at >= self.timeout
 
     def _initial_choice(self, p: Percept, along_x: int) -> None:
         """Point eta and dtheta into the largest of the four sub-areas around (X0, Y0)."""

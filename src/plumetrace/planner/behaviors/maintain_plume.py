@@ -44,7 +44,10 @@ class MaintainPlume:
         if self.deactivated_now and p.last_point is not None:
             self.last_detection_points.append(p.last_point)
         if self.active and not p.detection and p.flow_dir is not None and p.last_point is not None:
-            self.beta = track_out_beta(p.x, p.y, p.last_point, p.flow_dir, self.beta_deg)
+            if math.dist((p.x, p.y), p.last_point) > 1e-6:  # phi is undefined on the point itself: keep beta
+                self.beta = track_out_beta(p.x, p.y, p.last_point, p.flow_dir, self.beta_deg)
+            elif self.beta is None:
+                self.beta = self.beta_deg  # sign(0) = +1
 
     def propose(self, p: Percept) -> Proposal | Blocked | None:
         if not self.active:

@@ -7,16 +7,17 @@ to. Leaves are flown in the order 1, 2, 3 and all turns go the same way, so the 
 through the centre from one leaf into the next. The pattern is repeated ``n_re`` times, then the behavior
 deactivates and Find-Plume takes over; any detection hands control back to Maintain-Plume first.
 
-The vehicle is steered by go-to-point headings; a waypoint counts as reached once the vehicle has crossed the
-line through it perpendicular to the leg, which a fin-steered vehicle always does even when it cannot turn
-tightly enough to pass over the waypoint itself.
+Waypoints beyond the OpArea are moved onto its boundary, so that Safety and the cloverleaf never fight over
+a corner outside it. The vehicle is steered by go-to-point headings; a waypoint counts as reached once the
+vehicle has crossed the line through it perpendicular to the leg, which a fin-steered vehicle always does
+even when it cannot turn tightly enough to pass over the waypoint itself.
 """
 
 from __future__ import annotations
 
 import math
 
-from plumetrace.frames import sign
+from plumetrace.frames import OpArea, sign
 from plumetrace.planner.behaviors.base import NO_FLOW, Blocked, Proposal, heading_to
 from plumetrace.planner.behaviors.maintain_plume import MaintainPlume
 from plumetrace.planner.perception import Percept
@@ -51,7 +52,8 @@ def passed(position: tuple[float, float], previous: tuple[float, float], waypoin
 class Reacquire:
     """The cloverleaf search; ``d_leaf`` m, ``n_re`` repetitions."""
 
-    def __init__(self, d_leaf: float, n_re: int) -> None:
+    def __init__(self, oparea: OpArea, d_leaf: float, n_re: int) -> None:
+        self.oparea = oparea
         self.d_leaf = d_leaf
         self.n_re = n_re
         self.active = False
@@ -75,7 +77,11 @@ class Reacquire:
         if self.waypoints is None:
             if p.flow_dir is None:
                 return
-            self.waypoints = cloverleaf(self.centre, p.flow_dir, self.side, self.d_leaf, self.n_re)
+            a = self.oparea
+            self.waypoints = [
+                (min(max(x, a.x_min), a.x_max), min(max(y, a.y_min), a.y_max))  # keep every leaf inside the OpArea
+                for x, y in cloverleaf(self.centre, p.flow_dir, self.side, self.d_leaf, self.n_re)
+            ]
             self.index = 0
             self.previous = (p.x, p.y)
         while self.index < len(self.waypoints) and passed((p.x, p.y), self.previous, self.waypoints[self.index]):

@@ -1,0 +1,140 @@
+"""The simulator end to end: reproducibility, hand-over between Mission A and the AMP, declarations, bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from plumetrace import sim
+from plumetrace.cli import main
+from plumetrace.log import read_metadata
+from plumetrace.scenario import load_scenario
+from plumetrace.sim import simulate
+
+
+@pytest.fixture(scope="module")
+def msn008r1():
+    return load_scenario("MSN008r1")
+
+
+@pytest.fixture(scope="module")
+def runs(msn008r1):
+    return {seed: simulate(msn008r1, seed) for seed in range(5)}
+
+
+def test_same_seed_same_run_other_seed_other_run(msn008r1, runs) -> None:
+    again = simulate(msn008r1, 0)
+    for name, column in runs[0].columns.items():
+        a, b = np.asarray(column), np.asarray(again.columns[name])
+        assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), name
+    assert not np.array_equal(runs[0].columns["conc"][:500], runs[1].columns["conc"][:500])
+
+
+def test_mission_a_hands_over_at_the_start_and_takes_back_after(msn008r1, runs) -> None:
+    r = runs[0]
+    phase = np.asarray(r.columns["phase"])
+    first_amp = int(np.argmax(phase == "amp"))
+    assert first_amp > 0 and set(phase[:first_amp]) == {"transit"}
+    start = msn008r1.mission.start
+    assert math.dist((r.columns["north"][first_amp], r.columns["east"][first_amp]), start) <= sim.MISSION_A_ARRIVE_M
+    # phases only move forward: transit -> amp -> return
+    order = {"transit": 0, "amp": 1, "return": 2}
+    assert np.all(np.diff([order[p] for p in phase]) >= 0)
+    assert r.metrics.cycles[0].t0 == pytest.approx(r.columns["t"][first_amp])
+
+
+def test_planner_detections_match_the_threshold_inside_the_oparea(msn008r1, runs) -> None:
+    r = runs[0]
+    area = msn008r1.mission.oparea
+    conc, det = r.columns["conc"], r.columns["detect"]
+    inside = np.array(
+        [area.contains(*area.to_planning(n, e)) for n, e in zip(r.columns["north"], r.columns["east"], strict=True)]
+    )
+    assert np.array_equal(det, (conc > 0.2) & inside)
+    assert det.sum() > 20  # the default scenario does find dye
+
+
+def test_default_scenario_declares_near_the_true_source_for_most_seeds(msn008r1, runs) -> None:
+    errors = [r.metrics.error[2] for r in runs.values() if r.metrics.error is not None]
+    good = [e for e in errors if e <= 25.0]
+    assert len(good) >= 3, errors
+    for r in runs.values():
+        if r.declared:
+            assert r.handback_reason == "home reached" and r.status in ("rendezvous", "duration")
+
+
+def test_a_blow_up_stops_with_a_message_and_keeps_the_log(msn008r1, monkeypatch, tmp_path) -> None:
+    real = sim.build_world
+
+    def sabotaged(*args, **kwargs):
+        world = real(*args, **kwargs)
+        velocity_at = world.flow.velocity_at
+        world.flow.velocity_at = lambda n, e: (math.nan, 0.0) if world.flow.t > 100 else velocity_at(n, e)
+        return world
+
+    monkeypatch.setattr(sim, "build_world", sabotaged)
+    r = simulate(msn008r1.replace(duration_s=300.0), 0)
+    assert r.status == "blew_up" and "non-finite" in r.message
+    assert 99.0 < r.sim_s < 102.0
+    from plumetrace.summary import write_run
+
+    paths = write_run(r, tmp_path)
+    table = pq.read_table(paths["log"])
+    assert table.num_rows == len(r.columns["t"]) and read_metadata(paths["log"])["status"] == "blew_up"
+
+
+def test_simulate_command_writes_log_figure_summary_and_refuses_to_overwrite(tmp_path: Path, capsys) -> None:
+    scenario = tmp_path / "short.toml"
+    text = load_scenario("MSN008r1").text.replace("duration_s = 1800.0", "duration_s = 120.0")
+    scenario.write_text(text)
+    out = tmp_path / "run"
+    assert main(["simulate", "--scenario", str(scenario), "--seed", "3", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "MSN008r1, seed 3" in printed and "no source declaration" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["seed"] == 3 and summary["status"] == "duration" and summary["cycles"][0]["t0"] > 0
+    assert (out / "trajectory.png").stat().st_size > 10_000
+    log = pq.read_table(out / "log.parquet")
+    assert log.num_rows == 120 * 9 + 1 and "true_north" in log.column_names
+    assert main(["simulate", "--scenario", str(scenario), "--out", str(out)]) == 2
+    assert "holds an earlier run" in capsys.readouterr().err
+    assert main(["simulate", "--scenario", str(scenario), "--out", str(out), "--force"]) == 0
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (("duration_s = 1800.0", "duration_s = -5.0"), "scenario.duration_s = -5.0"),
+        (("strength_g_per_min = 2.0", "strength_g_per_min = 0.0"), "world.plume.strength_g_per_min = 0.0"),
+        (("strength_g_per_min = 2.0", "strenght = 2.0"), "world.plume.strenght = 2.0: unknown key"),
+        (("mean_speed = 0.075", "mean_speed = 9.0"), "world.flow.mean_speed = 9.0"),
+        (('kind = "meander"', 'kind = "tidal"'), "world.flow.kind = 'tidal': must be one of meander, uniform"),
+        (
+            ("[world.plume]", "[world.vehicle]\nmin_turn_radius_m = -1\n[world.plume]"),
+            "world.vehicle.min_turn_radius_m",
+        ),
+        (
+            ("source = [43.0, -55.0]", "source = [4300.0, -55.0]"),
+            "world.plume.source = [4300.0, -55.0]: must lie in the simulated box",
+        ),
+        (("d_leaf_m = 15.0", "d_leaf_m = 5.0"), "planner.d_leaf_m = 5.0"),
+    ],
+)
+def test_bad_scenario_files_are_refused_with_key_value_and_range(tmp_path: Path, capsys, edit, message) -> None:
+    text = load_scenario("MSN008r1").text
+    assert edit[0] in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(*edit))
+    assert main(["simulate", "--scenario", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()  # nothing half-done
+
+
+def test_unknown_preset_lists_the_presets(capsys) -> None:
+    assert main(["simulate", "--scenario", "MSN999"]) == 2
+    assert "MSN008r1" in capsys.readouterr().err
