@@ -113,7 +113,7 @@ def build_world(
         flow.t = plume.t = 0.0
     vehicle = Vehicle(spec.vehicle, launch[0], launch[1], launch_heading_deg)
     navigation = LBLNavigation(spec.navigation, streams[2], launch[0], launch[1])
-    fluorometer = Fluorometer(spec.fluorometer, plume.concentration, streams[3])
+    fluorometer = Fluorometer(spec.fluorometer, plume.concentration_at, streams[3])
     adcp = ADCP(spec.adcp, streams[4])
     return World(flow, plume, vehicle, navigation, fluorometer, adcp)
 

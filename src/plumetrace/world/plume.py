@@ -1,0 +1,335 @@
+"""The dye plume: Farrell filaments released from a source on the bottom, carried by a :class:`Flow`.
+
+Model (Farrell, Murlis, Li and Cardé 2002, with the changes noted):
+
+- Release: the number of filaments released in a step of ``dt`` s is Poisson(``release_rate * dt``). The rate
+  is a property of the turbulence, not of the pump, so it is fixed; each filament carries
+  Q = strength / release_rate grams of dye, and a 1 g/min source gives half the concentrations of a 2 g/min
+  one. A filament released during a step is placed at the source with age 0 and advanced by the whole step.
+- Motion: the flow at the filament's position (bilinear in the flow's grid) plus a centreline-relative
+  white-noise velocity, integrated exactly as ``sigma_h * sqrt(dt) * N(0, 1)`` per horizontal axis, so the
+  relative spread after a given time does not depend on ``dt`` (horizontal relative diffusivity
+  sigma_h^2 / 2); vertically a random walk ``sqrt(2 kz dt) * N(0, 1)`` reflected at the bottom (z = 0) and
+  at the surface (``water_depth``) if one is given.
+- Growth: R^2 = R0^2 + gamma * age.
+- Concentration at a point: sum over filaments of Q / ((2 pi)^1.5 R^3) * exp(-d^2 / (2 R^2)), d the 3-D
+  distance (the mass of each filament is a Gaussian of standard deviation R per axis, integrating to Q;
+  the tail below the bottom is not reflected). Concentrations are g/m^3 times ``sensor_scale``, i.e. in
+  fluorometer (sensor) units. A filament's contribution is cut where it falls below ``cutoff_level``
+  (sensor units), at d^2 = 2 R^2 ln(peak / cutoff_level), so the summed concentration is exact to within
+  ``n_filaments * cutoff_level`` everywhere.
+- Removal: a filament is dropped when it leaves ``domain`` or its peak falls below ``floor``.
+
+Queries use a 2-D cell list whose cell side is half the largest cut-off distance, rebuilt lazily at the
+first query after a step; a query visits the 5 x 5 cells around it and skips every cell whose bounding box is
+farther than its filaments' largest cut-off, so it touches only filaments that can matter.
+
+Defaults and why (water, 0.02-0.12 m/s; pompy's air values are ten times too fast): see :class:`FilamentPlume`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, overload
+
+import numpy as np
+import numpy.typing as npt
+
+from plumetrace.validation import check_range
+from plumetrace.world import _kernels
+from plumetrace.world.flow import Flow
+
+FArray = npt.NDArray[np.float64]
+
+_TWO_PI_15 = (2.0 * math.pi) ** 1.5
+
+
+class Filaments(NamedTuple):
+    """A snapshot of the live filaments (copies), one entry per filament."""
+
+    north: FArray
+    """Northing, m."""
+    east: FArray
+    """Easting, m."""
+    z: FArray
+    """Altitude above the bottom, m."""
+    age: FArray
+    """Time since release, s."""
+    radius: FArray
+    """Radius R (standard deviation per axis), m."""
+    peak: FArray
+    """Concentration at the filament's centre, sensor units."""
+
+
+class FilamentPlume:
+    """Filament plume from a bottom source in a :class:`~plumetrace.world.flow.Flow`.
+
+    The plume reads the flow's current field at each :meth:`step` but never steps the flow: the caller owns
+    the clock and steps both (for example ``plume.step(dt); flow.step(dt)``, see :func:`spin_up`). Queries
+    between steps see the plume as it was at the last step.
+
+    Defaults, scaled for a 0.02-0.12 m/s coastal current over the bottom (air values are about ten times too
+    fast and too diffusive): one filament per second (at 0.075 m/s they are 7.5 cm apart at the source and
+    about one to two overlap at 100 m, so a sensor sees an intermittent signal); R0 = 0.1 m (the source
+    nozzle) growing with gamma = 2.5e-4 m^2/s to 0.6 m after 100 m at 0.075 m/s; sigma_h = 0.1 m/s^0.5, a
+    relative horizontal diffusivity of 0.005 m^2/s (Okubo's diagram: 0.003-0.006 m^2/s at 10-20 m scales), so
+    the instantaneous plume is about 10-15 m wide and the flow's meander sweeps it over a few tens of metres;
+    kz = 1.5e-3 m^2/s, the bottom boundary layer's kappa u* z with u* about 5 % of the current at z = 1 m, so
+    the dye needs about two minutes to reach 2 m; sensor_scale = 12 sensor units per g/m^3 (the threshold 0.20
+    is then 17 mg/m^3 of dye). With these, for a 2 g/min source in a uniform current, a sensor at 2 m altitude
+    sees intermittent readings above the paper's 0.20 (in at least 5 % of snapshots somewhere across the
+    plume) from about 5 m down-flow at 0.05 m/s, 10 m at 0.075 m/s and 15 m at 0.1 m/s, out to about 150 m
+    (0.05 m/s) to 200 m (0.1 m/s), and nothing more than about 10 m either side of the instantaneous
+    centreline. floor = 0.01 (a twentieth of the threshold) removes a filament of a 2 g/min source after about
+    7400 s (1 g/min: 4600 s), so in a few-hundred-metre domain the domain's edge usually removes it first,
+    except in slow water, where the floor bounds the plume's length and cost.
+
+    Args:
+        flow: the water the filaments move with.
+        source: (north, east) of the source, m; must lie inside ``domain``.
+        domain: (north_min, north_max, east_min, east_max), m; filaments leaving it are dropped.
+        rng: random generator (or an integer seed for one); the only source of randomness.
+        source_altitude: release height above the bottom, m.
+        strength_g_per_min: dye release rate of the source, g/min (Table 2: 1 or 2).
+        release_rate: mean number of filaments released per second, 1/s.
+        r0: initial filament radius R0, m.
+        gamma: filament growth rate gamma in R^2 = R0^2 + gamma * age, m^2/s.
+        sigma_h: horizontal centreline-relative white-noise velocity intensity, m/s^0.5 (relative diffusivity
+            sigma_h^2 / 2 m^2/s).
+        kz: vertical eddy diffusivity, m^2/s.
+        sensor_scale: sensor units per g/m^3 of dye.
+        floor: a filament whose peak concentration falls below this is removed, sensor units.
+        cutoff_level: contributions below this are not summed, sensor units (see the module docstring).
+        water_depth: reflecting surface above the bottom, m; ``None`` for none.
+        capacity: initial filament capacity (grows by doubling).
+        t0: initial time, s (default: the flow's).
+    """
+
+    _north: FArray
+    _east: FArray
+    _z: FArray
+    _age: FArray
+    _inv_2r2: FArray
+    _peak: FArray
+    _cut2: FArray
+    _table: FArray
+    _cell_of: npt.NDArray[np.int64]
+    _xi: FArray
+
+    def __init__(
+        self,
+        flow: Flow,
+        source: tuple[float, float],
+        domain: tuple[float, float, float, float],
+        rng: np.random.Generator | int,
+        *,
+        source_altitude: float = 0.0,
+        strength_g_per_min: float = 2.0,
+        release_rate: float = 1.0,
+        r0: float = 0.1,
+        gamma: float = 2.5e-4,
+        sigma_h: float = 0.1,
+        kz: float = 1.5e-3,
+        sensor_scale: float = 12.0,
+        floor: float = 0.01,
+        cutoff_level: float = 1e-7,
+        water_depth: float | None = None,
+        capacity: int = 4096,
+        t0: float | None = None,
+    ) -> None:
+        self.flow = flow
+        self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        north_min, north_max, east_min, east_max = (float(b) for b in domain)
+        for key, val in zip(("north_min", "north_max", "east_min", "east_max"), domain, strict=True):
+            check_range(f"domain.{key}", val, unit="m")
+        if not (north_max > north_min and east_max > east_min):
+            raise ValueError(f"domain must have north_max > north_min and east_max > east_min, got {domain}")
+        src_n, src_e = float(source[0]), float(source[1])
+        check_range("source.north", src_n, north_min, north_max, unit="m (inside the domain)")
+        check_range("source.east", src_e, east_min, east_max, unit="m (inside the domain)")
+        check_range("strength_g_per_min", strength_g_per_min, 0.0, 1e6, lo_open=True, unit="g/min")
+        check_range("release_rate", release_rate, 0.0, 1e5, lo_open=True, unit="1/s")
+        check_range("r0", r0, 0.0, 100.0, lo_open=True, unit="m")
+        check_range("gamma", gamma, 0.0, 100.0, unit="m^2/s")
+        check_range("sigma_h", sigma_h, 0.0, 100.0, unit="m/s^0.5")
+        check_range("kz", kz, 0.0, 100.0, unit="m^2/s")
+        check_range("sensor_scale", sensor_scale, 0.0, 1e12, lo_open=True, unit="sensor units per g/m^3")
+        check_range("floor", floor, 0.0, 1e12, unit="sensor units")
+        check_range("cutoff_level", cutoff_level, 0.0, 1e12, lo_open=True, unit="sensor units")
+        top = math.inf
+        if water_depth is not None:
+            check_range("water_depth", water_depth, 0.0, 1e4, lo_open=True, unit="m")
+            top = float(water_depth)
+        check_range("source_altitude", source_altitude, 0.0, top, unit="m (between bottom and surface)")
+
+        self.source = (src_n, src_e)
+        self.source_altitude = float(source_altitude)
+        self.domain = (north_min, north_max, east_min, east_max)
+        self.strength_g_per_min = float(strength_g_per_min)
+        self.release_rate = float(release_rate)
+        self.r0 = float(r0)
+        self.gamma = float(gamma)
+        self.sigma_h = float(sigma_h)
+        self.kz = float(kz)
+        self.sensor_scale = float(sensor_scale)
+        self.floor = float(floor)
+        self.cutoff_level = float(cutoff_level)
+        self.water_depth = None if water_depth is None else float(water_depth)
+        self._top = top
+        self.mass_per_filament = self.strength_g_per_min / 60.0 / self.release_rate
+        """Dye per filament Q, g."""
+        self._amplitude = self.sensor_scale * self.mass_per_filament / _TWO_PI_15
+
+        self.t = float(flow.t if t0 is None else t0)
+        self.released_total = 0
+        """Filaments released since construction."""
+        self._n = 0
+        self._capacity = 0
+        self._allocate(max(16, int(capacity)))
+        # cell list: side at least max(extent) / 256, so at most 257^2 cells
+        extent = max(north_max - north_min, east_max - east_min)
+        self._min_cell = extent / 256.0
+        max_cells = (math.ceil((north_max - north_min) / self._min_cell) + 1) * (
+            math.ceil((east_max - east_min) / self._min_cell) + 1
+        )
+        self._cell_start = np.zeros(max_cells + 1, dtype=np.int64)
+        self._cell_box = np.zeros((max_cells, 3))
+        self._meta = np.array([north_min, east_min, extent, 1.0, 1.0])  # see _kernels.build_cells
+        self._dirty = True
+
+    # -- storage ---------------------------------------------------------------------------------------------
+
+    def _allocate(self, capacity: int) -> None:
+        """(Re)allocate the filament buffers for ``capacity`` filaments, keeping the live ones."""
+        n = self._n
+        names = ("_north", "_east", "_z", "_age", "_inv_2r2", "_peak", "_cut2")
+        for name in names:
+            new = np.empty(capacity)
+            if n:
+                new[:n] = getattr(self, name)[:n]
+            setattr(self, name, new)
+        self._table = np.empty((capacity, 6))
+        self._cell_of = np.empty(capacity, dtype=np.int64)
+        self._xi = np.empty(3 * capacity)
+        self._capacity = capacity
+
+    @property
+    def n_filaments(self) -> int:
+        """Live filaments."""
+        return self._n
+
+    def filaments(self) -> Filaments:
+        """Copies of the live filaments' state (for replay and figures)."""
+        n = self._n
+        age = self._age[:n].copy()
+        return Filaments(
+            self._north[:n].copy(),
+            self._east[:n].copy(),
+            self._z[:n].copy(),
+            age,
+            np.sqrt(self.r0**2 + self.gamma * age),
+            self._peak[:n].copy(),
+        )
+
+    # -- dynamics --------------------------------------------------------------------------------------------
+
+    def step(self, dt: float) -> None:
+        """Release, move, grow and remove filaments over ``dt`` (s), using the flow's current field."""
+        if not dt > 0.0:
+            if dt == 0.0:
+                return
+            raise ValueError(f"dt must be positive, got {dt}")
+        k = int(self.rng.poisson(self.release_rate * dt))
+        n = self._n + k
+        if n > self._capacity:
+            cap = self._capacity
+            while cap < n:
+                cap *= 2
+            self._allocate(cap)
+        if k:
+            lo = self._n
+            self._north[lo:n] = self.source[0]
+            self._east[lo:n] = self.source[1]
+            self._z[lo:n] = self.source_altitude
+            self._age[lo:n] = 0.0
+            self.released_total += k
+        xi = self._xi[: 3 * n]
+        self.rng.standard_normal(out=xi)
+        g = self.flow.grid()
+        north_min, north_max, east_min, east_max = self.domain
+        self._n = _kernels.update_filaments(
+            n, self._north, self._east, self._z, self._age, self._inv_2r2, self._peak, self._cut2, xi,
+            float(dt), self.sigma_h, self.kz, self.r0**2, self.gamma, self._amplitude, self.floor,
+            self.cutoff_level, self._top, north_min, north_max, east_min, east_max,
+            float(g.north0), float(g.east0), float(g.d_north), float(g.d_east), g.v_north, g.v_east,
+        )  # fmt: skip
+        self.t += dt
+        self._dirty = True
+
+    # -- concentration ---------------------------------------------------------------------------------------
+
+    def _build_cells(self) -> None:
+        n = self._n
+        north_min, north_max, east_min, east_max = self.domain
+        cut_max = math.sqrt(float(self._cut2[:n].max())) if n else 0.0
+        cell = max(cut_max / _kernels.REACH, self._min_cell)
+        meta = self._meta
+        meta[2] = cell
+        meta[3] = max(1, math.ceil((north_max - north_min) / cell))
+        meta[4] = max(1, math.ceil((east_max - east_min) / cell))
+        _kernels.build_cells(
+            n, self._north, self._east, self._z, self._inv_2r2, self._peak, self._cut2, meta, self._cell_start,
+            self._cell_of, self._cell_box, self._table,
+        )  # fmt: skip
+        self._dirty = False
+
+    def concentration_at(self, north: float, east: float, z: float) -> float:
+        """Concentration (sensor units) at one point (north, east) m, altitude z m: the fast scalar path."""
+        if self._dirty:
+            self._build_cells()
+        return _kernels.query_point(north, east, z, self._meta, self._cell_start, self._cell_box, self._table)
+
+    @overload
+    def concentration(self, north: float, east: float, z: float) -> float: ...
+    @overload
+    def concentration(self, north: npt.ArrayLike, east: npt.ArrayLike, z: npt.ArrayLike) -> FArray: ...
+
+    def concentration(self, north: npt.ArrayLike, east: npt.ArrayLike, z: npt.ArrayLike) -> float | FArray:
+        """Concentration (sensor units) at (north, east) m and altitude z m; scalars or broadcastable arrays."""
+        if np.ndim(north) == 0 and np.ndim(east) == 0 and np.ndim(z) == 0:
+            return self.concentration_at(float(north), float(east), float(z))  # type: ignore[arg-type]
+        n, e, zz = np.broadcast_arrays(
+            np.asarray(north, dtype=np.float64), np.asarray(east, dtype=np.float64), np.asarray(z, dtype=np.float64)
+        )
+        shape = n.shape
+        flat = [np.ascontiguousarray(a.ravel()) for a in (n, e, zz)]
+        res = np.empty(flat[0].size)
+        if self._dirty:
+            self._build_cells()
+        _kernels.query_points(flat[0], flat[1], flat[2], res, self._meta, self._cell_start, self._cell_box, self._table)
+        return res.reshape(shape)
+
+    def concentration_grid(self, north: npt.ArrayLike, east: npt.ArrayLike, z: float) -> FArray:
+        """Concentration (sensor units) on the grid ``north`` x ``east`` (1-D, m) at altitude ``z`` (m).
+
+        Returns shape (len(north), len(east)); e.g. 200 x 80 points for a figure.
+        """
+        nn, ee = np.meshgrid(np.asarray(north, float).ravel(), np.asarray(east, float).ravel(), indexing="ij")
+        return self.concentration(nn, ee, np.full(nn.shape, float(z)))
+
+
+def spin_up(plume: FilamentPlume, flow: Flow, duration: float, dt: float = 1.0) -> None:
+    """Step ``plume`` and then ``flow`` together for ``duration`` s in steps of ``dt`` s (the last may be short).
+
+    Use before a mission so that the plume is fully developed (its length is about mean speed x duration).
+    """
+    if duration < 0.0 or not dt > 0.0:
+        raise ValueError(f"duration must be >= 0 and dt > 0, got {duration}, {dt}")
+    n = math.floor(duration / dt + 1e-9)
+    for _ in range(n):
+        plume.step(dt)
+        flow.step(dt)
+    rest = duration - n * dt
+    if rest > 1e-9 * dt:
+        plume.step(rest)
+        flow.step(rest)
