@@ -59,6 +59,14 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
+def machine_description() -> str:
+    """One line naming the machine and the versions that matter for speed."""
+    return (
+        f"machine: {cpu_model()}, {os.cpu_count()} logical CPUs; Python {platform.python_version()}, "
+        f"NumPy {np.__version__}, numba {numba.__version__}"
+    )
+
+
 def median_time(fn: Callable[[], object], repeats: int) -> float:
     times = []
     for _ in range(repeats):
@@ -223,8 +231,7 @@ def main() -> None:
     rep = args.repeats
 
     print("plumetrace plume benchmark (one core)")
-    print(f"  machine: {cpu_model()}, {os.cpu_count()} logical CPUs; Python {platform.python_version()}, "
-          f"NumPy {np.__version__}, numba {numba.__version__}")  # fmt: skip
+    print(f"  {machine_description()}")
     print(f"  set-up: domain {DOMAIN} m, source {SOURCE} m, uniform {SPEED} m/s toward north, {RATE:g} filaments/s,"
           " floor = 0, library defaults otherwise, dt = 1 s; median of", rep, "repeats")  # fmt: skip
     cold, warm = compile_times()

@@ -121,10 +121,18 @@ def scenario_from_dict(doc: dict[str, Any], source: str | None = None, text: str
     s.finish()
     root.finish()
     n0, n1, e0, e1 = scenario.domain
-    for key, point in (("world.plume.source", world.source), ("scenario.launch", scenario.launch),
-                       ("scenario.rendezvous", scenario.rendezvous_point)):
+    for key, point in (
+        ("world.plume.source", world.source),
+        ("scenario.launch", scenario.launch),
+        ("scenario.rendezvous", scenario.rendezvous_point),
+    ):
         if not (n0 <= point[0] <= n1 and e0 <= point[1] <= e1):
-            raise ConfigError(key, list(point), f"must lie in the simulated box, north [{n0:.0f}, {n1:.0f}] m and "
-                              f"east [{e0:.0f}, {e1:.0f}] m (the OpArea plus scenario.domain_margin_m)", source)
+            raise ConfigError(
+                key,
+                list(point),
+                f"must lie in the simulated box, north [{n0:.0f}, {n1:.0f}] m and "
+                f"east [{e0:.0f}, {e1:.0f}] m (the OpArea plus scenario.domain_margin_m)",
+                source,
+            )
     check_world(world, scenario.domain, source)
     return scenario
