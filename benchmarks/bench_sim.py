@@ -17,7 +17,6 @@ import statistics
 import time
 
 from bench_plume import machine_description
-
 from plumetrace.scenario import load_scenario
 from plumetrace.sim import simulate
 
