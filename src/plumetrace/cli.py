@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import json
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 from plumetrace import __version__
 from plumetrace.errors import ConfigError
@@ -45,6 +47,122 @@ def _simulate(args: argparse.Namespace) -> int:
             f"plumetrace simulate: error: {result.message}; the log of what ran is in {paths['log']}", file=sys.stderr
         )
         return 1
+    return 0
+
+
+def _source_arg(text: str) -> tuple[float, float]:
+    try:
+        north, east = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not N,E (two numbers in metres, e.g. 43,-55)") from None
+    return north, east
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    from plumetrace.log import read_log, read_metadata
+    from plumetrace.metrics import log_metrics
+    from plumetrace.tables import TABLE3_HEADER, TABLE4_HEADER, render_markdown, render_text, table3_rows, table4_rows
+
+    log = read_log(args.log)
+    meta = read_metadata(args.log) if Path(args.log).suffix.lower() != ".csv" else {}
+    source = args.source or (tuple(meta["source"]) if "source" in meta else None)
+    metrics = log_metrics(log, source)
+    if args.json:
+        print(json.dumps(metrics.as_dict(), indent=2))
+        return 0
+    run = str(meta.get("scenario", Path(args.log).stem))
+    t3 = table3_rows(metrics, run, log["t"], log["north"], log["east"])
+    t4 = table4_rows(metrics, run)
+    render = render_markdown if args.markdown else render_text
+    print("Times (Table 3)\n" + render(TABLE3_HEADER, t3) + "\n\nDistances (Table 4)\n" + render(TABLE4_HEADER, t4))
+    if source is None:
+        print("\n(no true source known: give --source N,E for the declaration error)")
+    return 0
+
+
+def _load_for_report(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str, Any], Any, Any]:
+    """A log with its metadata, OpArea and true source, for ``report`` and ``replay``."""
+    from plumetrace.frames import OpArea
+    from plumetrace.log import read_log, read_metadata
+    from plumetrace.missionfile import load_mission
+
+    log = read_log(args.log)
+    meta = read_metadata(args.log) if Path(args.log).suffix.lower() != ".csv" else {}
+    source = args.source or (tuple(meta["source"]) if "source" in meta else None)
+    if args.mission:
+        oparea = load_mission(args.mission).oparea
+    elif "oparea_corners_ne" in meta:
+        oparea = OpArea.from_corners(meta["oparea_corners_ne"])
+    else:
+        oparea = None
+    return log, meta, oparea, source
+
+
+def _report(args: argparse.Namespace) -> int:
+    from plumetrace.metrics import log_metrics
+    from plumetrace.report import render_report, write_report
+
+    log, meta, oparea, source = _load_for_report(args)
+    name = str(meta.get("scenario", Path(args.log).stem))
+    html_text = render_report(log, log_metrics(log, source), meta, name, oparea, source)
+    path = write_report(html_text, Path(args.out) if args.out else Path(args.log).parent)
+    print(f"report written to {path}")
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from plumetrace.replay import write_replay
+
+    log, meta, oparea, source = _load_for_report(args)
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        raise ConfigError("--out", args.out, "exists; use --force to replace it")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    frames = write_replay(
+        log,
+        out,
+        oparea=oparea,
+        source=source,
+        meta=meta,
+        step_s=args.step,
+        fps=args.fps,
+        filaments=not args.no_filaments,
+    )
+    print(f"replay written to {out} ({frames} frames)")
+    return 0
+
+
+def _scenarios(args: argparse.Namespace) -> int:
+    from plumetrace.scenario import DEFAULT_SCENARIO, preset_description, preset_names
+
+    names = preset_names()
+    width = max(len(n) for n in names)
+    for name in names:
+        mark = " (default)" if name == DEFAULT_SCENARIO else ""
+        print(f"{name.ljust(width)}  {preset_description(name)}{mark}")
+    return 0
+
+
+def _compare_paper(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from plumetrace.compare import COMPARISON_HEADER, comparison_rows, run_all
+    from plumetrace.paper import PAPER_RUNS
+    from plumetrace.tables import render_markdown, render_text
+
+    if args.seeds < 1:
+        raise ConfigError("--seeds", args.seeds, "must be at least 1")
+    presets = list(PAPER_RUNS)
+    with tqdm(
+        total=len(presets) * args.seeds, desc="missions", unit="mission", disable=None, leave=False, file=sys.stderr
+    ) as bar:
+        outcomes = run_all(presets, args.seeds, args.workers, progress=lambda n: bar.update(n - bar.n))
+    render = render_markdown if args.markdown else render_text
+    print(render(COMPARISON_HEADER, comparison_rows(outcomes)))
+    print(
+        f"\nsim: median [min, max] over the declared missions of {args.seeds} seeds each, final search cycle; "
+        "paper: Tables 3 and 4, the cycle that declared; error: to the (nominal) source."
+    )
     return 0
 
 
@@ -112,7 +230,81 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="output directory (default: runs/SCENARIO-seedN)")
     p.add_argument("--force", action="store_true", help="replace an earlier run in DIR")
     p.set_defaults(handler=_simulate)
+
+    p = sub.add_parser(
+        "analyze",
+        help="the paper's times and distances (Tables 3 and 4) of a mission log",
+        description="Compute the paper's metrics (Section V) per search cycle from a mission log: "
+        "a plumetrace log, or CSV/Parquet from any system with the columns t, north, east, detect "
+        "(optional: behavior, control, declared_north, declared_east).",
+    )
+    p.add_argument("log", metavar="LOG", help="log file (.parquet or .csv)")
+    p.add_argument(
+        "--source",
+        type=_source_arg,
+        metavar="N,E",
+        help="true source [m, N-E] for the declaration error (default: from a plumetrace log)",
+    )
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true", help="print the JSON object instead of tables")
+    fmt.add_argument("--markdown", action="store_true", help="print the tables as Markdown")
+    p.set_defaults(handler=_analyze)
+
+    p = sub.add_parser(
+        "report",
+        help="one self-contained HTML page for a mission log",
+        description="Write report.html: run parameters, the paper's Table 3 and 4 rows, the "
+        "trajectory and flow figures and the behavior timeline, figures embedded (opens offline).",
+    )
+    p.add_argument("log", metavar="LOG", help="log file (.parquet or .csv)")
+    p.add_argument("--out", metavar="DIR", help="output directory (default: the log's directory)")
+    _add_log_options(p)
+    p.set_defaults(handler=_report)
+
+    p = sub.add_parser(
+        "replay",
+        help="an animation (GIF or MP4) of a mission log",
+        description="Animate a mission log: track, detections, vehicle, behavior in control, and "
+        "for simulated runs the plume's filaments (the run is simulated again from its seed).",
+    )
+    p.add_argument("log", metavar="LOG", help="log file (.parquet or .csv)")
+    p.add_argument("--out", required=True, metavar="FILE.gif|FILE.mp4", help="animation file to write")
+    p.add_argument("--step", type=float, metavar="S", help="simulated seconds per frame (default: at most 150 frames)")
+    p.add_argument("--fps", type=int, default=10, help="frames per second of the animation (default: 10)")
+    p.add_argument("--no-filaments", action="store_true", help="do not re-simulate to draw the plume")
+    p.add_argument("--force", action="store_true", help="replace an existing file")
+    _add_log_options(p)
+    p.set_defaults(handler=_replay)
+
+    p = sub.add_parser(
+        "scenarios",
+        help="list the bundled scenarios",
+        description="List the bundled scenario "
+        "presets (the paper's seven in-water runs) with a one-line description each.",
+    )
+    p.set_defaults(handler=_scenarios)
+
+    p = sub.add_parser(
+        "compare-paper",
+        help="simulate the paper's seven runs and compare with Tables 3 and 4",
+        description="Simulate each in-water run of the paper (presets MSN007r2 ... MSN010r3) over "
+        "several seeds and print the medians and ranges of T_F, T_T, T_D, the T_D share, D1/D0 and "
+        "the declaration rate beside the paper's values.",
+    )
+    p.add_argument("--seeds", type=int, default=5, help="missions per run (default: 5)")
+    p.add_argument("--workers", type=int, help="processes (default: all cores)")
+    p.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    p.set_defaults(handler=_compare_paper)
     return parser
+
+
+def _add_log_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--source", type=_source_arg, metavar="N,E", help="true source [m, N-E] (default: from a plumetrace log)"
+    )
+    p.add_argument(
+        "--mission", metavar="FILE.toml", help="mission file whose OpArea to draw (default: from a plumetrace log)"
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

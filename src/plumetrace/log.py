@@ -37,6 +37,8 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
+from plumetrace.errors import ConfigError
+
 #: Column name -> Arrow type of a simulated run's log.
 SIM_COLUMNS: dict[str, pa.DataType] = {
     "t": pa.float64(),
@@ -98,3 +100,119 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
     schema = pq.read_schema(path)
     raw = (schema.metadata or {}).get(METADATA_KEY)
     return json.loads(raw) if raw else {}
+
+
+#: Columns every log given to ``plumetrace analyze`` must have.
+REQUIRED_COLUMNS = ("t", "north", "east", "detect")
+#: Optional columns it understands.
+OPTIONAL_COLUMNS = ("behavior", "control", "declared_north", "declared_east", "flow_north", "flow_east")
+_BEHAVIOR_NAMES = {
+    "move_to_field",
+    "find_plume",
+    "track_in",
+    "track_out",
+    "reacquire",
+    "declare_source",
+    "safety",
+    "none",
+    "",
+}
+
+
+def read_log(path: str | Path) -> dict[str, Any]:
+    """Read a mission log (plumetrace Parquet, or CSV/Parquet from another system) for analysis.
+
+    Returns numpy arrays for the required columns and those optional columns that are present. Refuses, with a
+    :class:`~plumetrace.errors.ConfigError` naming the column and the row (1-based data row), a file that lacks
+    a required column, has a non-numeric or non-finite value where a number is needed, a ``detect`` value other
+    than 0/1/true/false, an unknown behavior or control name, or time going backwards.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError("LOG", str(p), "no such file")
+    try:
+        if p.suffix.lower() == ".csv":
+            table = pacsv.read_csv(p, convert_options=pacsv.ConvertOptions(strings_can_be_null=True))
+        else:
+            table = pq.read_table(p)
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise ConfigError(
+            "LOG", str(p), f"cannot be read as {'CSV' if p.suffix.lower() == '.csv' else 'Parquet'} ({exc})"
+        ) from None
+    missing = [c for c in REQUIRED_COLUMNS if c not in table.column_names]
+    if missing:
+        raise ConfigError(
+            f"column {missing[0]!r}",
+            "(absent)",
+            f"is required; a log needs the columns {', '.join(REQUIRED_COLUMNS)}",
+            str(p),
+        )
+    out: dict[str, Any] = {}
+    for name in ("t", "north", "east", "declared_north", "declared_east", "flow_north", "flow_east"):
+        if name in table.column_names:
+            out[name] = _numeric(table, name, required=name in REQUIRED_COLUMNS, source=str(p))
+    out["detect"] = _boolean(table, "detect", str(p))
+    for name, allowed in (("behavior", _BEHAVIOR_NAMES), ("control", {"amp", "mission_a", ""})):
+        if name in table.column_names:
+            values = np.array([("" if v is None else str(v)) for v in table.column(name).to_pylist()], dtype=object)
+            bad = [i for i, v in enumerate(values) if v not in allowed]
+            if bad:
+                raise ConfigError(
+                    f"column {name!r}, row {bad[0] + 1}",
+                    values[bad[0]],
+                    f"must be one of {', '.join(sorted(a for a in allowed if a))}",
+                    str(p),
+                )
+            out[name] = values
+    backwards = np.flatnonzero(np.diff(out["t"]) < 0)
+    if backwards.size:
+        i = int(backwards[0]) + 1
+        raise ConfigError(
+            f"column 't', row {i + 1}",
+            float(out["t"][i]),
+            f"time goes backwards (the row before has t = {out['t'][i - 1]:g})",
+            str(p),
+        )
+    return out
+
+
+def _numeric(table: pa.Table, name: str, required: bool, source: str) -> np.ndarray:
+    """A float column (nulls as NaN); a text column is parsed and its first bad row named."""
+    col = table.column(name)
+    if pa.types.is_integer(col.type) or pa.types.is_floating(col.type) or pa.types.is_null(col.type):
+        arr = np.asarray(col.to_numpy(zero_copy_only=False), dtype=float)
+        empty = np.asarray(col.is_null().to_numpy(zero_copy_only=False), dtype=bool)
+    else:
+        values = col.to_pylist()
+        arr = np.full(len(values), np.nan)
+        empty = np.zeros(len(values), dtype=bool)
+        for i, v in enumerate(values):
+            if v is None or str(v).strip() == "":
+                empty[i] = True
+                continue
+            try:
+                arr[i] = float(v)
+            except (TypeError, ValueError):
+                raise ConfigError(f"column {name!r}, row {i + 1}", v, "must be a number", source) from None
+    if required and empty.any():
+        i = int(np.argmax(empty))
+        raise ConfigError(f"column {name!r}, row {i + 1}", None, "must be a number (it is empty)", source)
+    bad = ~empty & ~np.isfinite(arr)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ConfigError(f"column {name!r}, row {i + 1}", float(arr[i]), "must be a finite number", source)
+    return arr
+
+
+def _boolean(table: pa.Table, name: str, source: str) -> np.ndarray:
+    truth = {"1": True, "0": False, "true": True, "false": False}
+    values = table.column(name).to_pylist()
+    out = np.zeros(len(values), dtype=bool)
+    for i, v in enumerate(values):
+        key = str(v).strip().lower() if not isinstance(v, bool) else str(v).lower()
+        if isinstance(v, float) and v in (0.0, 1.0):
+            key = str(int(v))
+        if key not in truth:
+            raise ConfigError(f"column {name!r}, row {i + 1}", v, "must be 0/1 or true/false", source)
+        out[i] = truth[key]
+    return out

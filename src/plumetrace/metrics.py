@@ -12,6 +12,7 @@ over [t1, t2] and [t2, t3]; D3 = D1 + D2. Ratios are ``None`` where undefined (D
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -153,3 +154,11 @@ def mission_metrics(
         dn_, de_ = declared[0] - source[0], declared[1] - source[1]
         error = (dn_, de_, math.hypot(dn_, de_))
     return MissionMetrics(cycles=cycles, declared_source=declared, error=error)
+
+
+def log_metrics(log: Mapping[str, Any], source: tuple[float, float] | None = None) -> MissionMetrics:
+    """:func:`mission_metrics` of a log read by :func:`plumetrace.log.read_log` (optional columns may be absent)."""
+    return mission_metrics(
+        log["t"], log["north"], log["east"], log["detect"], log.get("behavior"), log.get("control"),
+        log.get("declared_north"), log.get("declared_east"), source=source,
+    )  # fmt: skip

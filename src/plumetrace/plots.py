@@ -30,7 +30,7 @@ BEHAVIOR_COLOURS = {
 
 def trajectory_figure(
     log: Mapping[str, Any],
-    oparea: OpArea,
+    oparea: OpArea | None,
     *,
     source: Sequence[float] | None = None,
     title: str = "",
@@ -39,30 +39,38 @@ def trajectory_figure(
 ) -> Figure:
     """Track of a run in the style of the paper's Figs. 10-12.
 
-    ``log`` maps column names (see :mod:`plumetrace.log`) to arrays. Drawn: the OpArea rectangle, the
+    ``log`` maps column names (see :mod:`plumetrace.log`) to arrays. Drawn: the OpArea rectangle (if given), the
     navigated track coloured by behavior, the true track (thin, when present), detections as ``x``, the
     start of Mission B and the declared source as circles, and the true ``source`` [north, east] as a star.
     ``frame`` is ``"ne"`` (East to the right, North up) or ``"planning"`` (x right, y down, as in the paper).
     """
     if frame not in ("ne", "planning"):
         raise ValueError(f"frame {frame!r} must be 'ne' or 'planning'")
+    if frame == "planning" and oparea is None:
+        raise ValueError("the planning frame needs the OpArea")
 
     def xy(north: Any, east: Any) -> tuple[np.ndarray, np.ndarray]:
         n, e = np.asarray(north, dtype=float), np.asarray(east, dtype=float)
         if frame == "ne":
             return e, n
+        assert oparea is not None
         px, py = np.vectorize(oparea.to_planning)(n, e) if n.size else (n, e)
         return np.asarray(px), np.asarray(py)
 
     fig = Figure(figsize=(8.0, 6.5), layout="constrained")
     ax = fig.subplots()
-    corners = oparea.corners_ne()
-    cx, cy = xy([c[0] for c in corners + corners[:1]], [c[1] for c in corners + corners[:1]])
-    ax.plot(cx, cy, color="black", lw=1.2, label="OpArea")
+    if oparea is not None:
+        corners = oparea.corners_ne()
+        cx, cy = xy([c[0] for c in corners + corners[:1]], [c[1] for c in corners + corners[:1]])
+        ax.plot(cx, cy, color="black", lw=1.2, label="OpArea")
 
     behavior = np.asarray(log.get("behavior", []), dtype=object)
-    phase = np.asarray(log.get("phase", ["amp"] * len(log["t"])), dtype=object)
-    amp = phase == "amp"
+    if "phase" in log:
+        amp = np.asarray(log["phase"], dtype=object) == "amp"
+    elif "control" in log:
+        amp = np.asarray(log["control"], dtype=object) == "amp"
+    else:
+        amp = np.ones(len(log["t"]), dtype=bool)
     if "true_north" in log:
         tx, ty = xy(log["true_north"], log["true_east"])
         ax.plot(tx, ty, color="0.6", lw=0.6, ls="--", label="true track")
@@ -96,6 +104,79 @@ def trajectory_figure(
         ax.invert_yaxis()
     ax.grid(True, lw=0.3, alpha=0.6)
     ax.legend(loc="best", fontsize=8, framealpha=0.85)
+    if title:
+        ax.set_title(title)
+    if out is not None:
+        fig.savefig(out, dpi=120)
+    return fig
+
+
+def flow_figure(log: Mapping[str, Any], *, title: str = "", out: str | Path | None = None) -> Figure:
+    """Flow direction (compass deg, toward) and speed (m/s) over time, as in the paper's Fig. 9.
+
+    Draws the planner's averaged estimate (``flow_north``/``flow_east``) and, when the log has it, the true
+    current at the vehicle (``current_north``/``current_east``) as a thin line.
+    """
+    t = np.asarray(log["t"], dtype=float)
+    fig = Figure(figsize=(8.0, 5.5), layout="constrained")
+    ax_dir, ax_speed = fig.subplots(2, 1, sharex=True)
+    series = [
+        ("current_north", "current_east", "true current at the vehicle", dict(color="0.6", lw=0.6)),
+        ("flow_north", "flow_east", "AMP estimate (100 s mean)", dict(color="#1f77b4", lw=1.6)),
+    ]
+    drawn = False
+    for n_key, e_key, label, style in series:
+        if n_key not in log:
+            continue
+        vn, ve = np.asarray(log[n_key], dtype=float), np.asarray(log[e_key], dtype=float)
+        if not np.isfinite(vn).any():
+            continue
+        direction = np.degrees(np.arctan2(ve, vn)) % 360.0
+        ax_dir.plot(t, direction, label=label, **style)
+        ax_speed.plot(t, np.hypot(vn, ve), label=label, **style)
+        drawn = True
+    ax_dir.set_ylabel("flow direction [deg, toward]")
+    ax_speed.set_ylabel("flow speed [m/s]")
+    ax_speed.set_xlabel("mission time [s]")
+    for ax in (ax_dir, ax_speed):
+        ax.grid(True, lw=0.3, alpha=0.6)
+    if drawn:
+        ax_dir.legend(loc="best", fontsize=8)
+    else:
+        ax_dir.text(0.5, 0.5, "no flow columns in this log", ha="center", va="center", transform=ax_dir.transAxes)
+    if title:
+        fig.suptitle(title)
+    if out is not None:
+        fig.savefig(out, dpi=120)
+    return fig
+
+
+def behavior_timeline_figure(log: Mapping[str, Any], *, title: str = "", out: str | Path | None = None) -> Figure:
+    """Which behavior was in control when: one band per behavior over mission time."""
+    t = np.asarray(log["t"], dtype=float)
+    behavior = np.asarray(log.get("behavior", ["none"] * t.size), dtype=object)
+    control = np.asarray(log.get("control", ["amp"] * t.size), dtype=object)
+    shown = np.where(control == "amp", behavior, "mission_a")
+    names = [*BEHAVIOR_COLOURS, "mission_a"]
+    fig = Figure(figsize=(8.0, 3.2), layout="constrained")
+    ax = fig.subplots()
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+    for row, name in enumerate(names):
+        sel = shown == name
+        if not sel.any():
+            continue
+        starts = np.flatnonzero(sel & ~np.r_[False, sel[:-1]])
+        ends = np.flatnonzero(sel & ~np.r_[sel[1:], False])
+        spans = [(t[a], t[b] - t[a] + dt) for a, b in zip(starts, ends, strict=True)]
+        ax.broken_barh(spans, (row - 0.4, 0.8), color=BEHAVIOR_COLOURS.get(name, "0.75"))
+    ax.set_yticks(range(len(names)), [n.replace("_", "-") for n in names], fontsize=8)
+    ax.set_xlabel("mission time [s]")
+    ax.grid(True, axis="x", lw=0.3, alpha=0.6)
+    if "detect" in log:
+        hits = t[np.asarray(log["detect"], dtype=bool)]
+        ax.plot(hits, np.full(hits.size, -0.9), "|", color="#0033cc", ms=6, label="detection")
+        ax.legend(loc="lower right", fontsize=8)
+    ax.set_ylim(-1.4, len(names) - 0.5)
     if title:
         ax.set_title(title)
     if out is not None:

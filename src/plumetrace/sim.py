@@ -81,8 +81,14 @@ def _bearing(from_n: float, from_e: float, to_n: float, to_e: float) -> float:
     return direction_deg(to_n - from_n, to_e - from_e) % 360.0
 
 
-def simulate(scenario: Scenario, seed: int = 0, progress: Callable[[float], None] | None = None) -> SimResult:
-    """Run one mission; ``progress(t)`` is called about every 10 simulated seconds."""
+def simulate(
+    scenario: Scenario,
+    seed: int = 0,
+    progress: Callable[[float], None] | None = None,
+    observer: Callable[[float, World], None] | None = None,
+) -> SimResult:
+    """Run one mission; ``progress(t)`` is called about every 10 simulated seconds, ``observer(t, world)`` after
+    every flow and plume step (for replays: it may read the world, never change it)."""
     wall0 = time.perf_counter()
     mission = scenario.mission
     area = mission.oparea
@@ -132,6 +138,8 @@ def simulate(scenario: Scenario, seed: int = 0, progress: Callable[[float], None
             plume.step(scenario.plume_dt_s)
             flow.step(scenario.plume_dt_s)
             next_plume_t += scenario.plume_dt_s
+            if observer is not None:
+                observer(t, world)
         cur_n, cur_e = flow.velocity_at(vehicle.north, vehicle.east)
         nav_n, nav_e = nav.step(t, vehicle.north, vehicle.east, vehicle.heading_deg, vehicle.speed)
         sensor_n, sensor_e = vehicle.sensor_position()
@@ -186,7 +194,7 @@ def simulate(scenario: Scenario, seed: int = 0, progress: Callable[[float], None
         f64["conc"][k] = conc
         f64["current_north"][k], f64["current_east"][k] = cur_n, cur_e
         f64["cmd_heading"][k] = cmd_heading
-        if amp is not None and amp.percept is not None and amp.percept.flow is not None:
+        if phase == "amp" and amp is not None and amp.percept is not None and amp.percept.flow is not None:
             f64["flow_north"][k], f64["flow_east"][k] = area.vector_to_ne(*amp.percept.flow)
         if declaration is not None:
             f64["declared_north"][k], f64["declared_east"][k] = declaration.north, declaration.east

@@ -1,0 +1,67 @@
+"""The paper's in-water results (Li, Farrell, Pang and Arrieta, Tables 3 and 4), for comparison with simulation.
+
+Reference data transcribed from the paper, one entry per search cycle; times in s, distances in m, positions
+N-E m. MSN009 and MSN010r1 returned to Find-Plume once, so they have two cycles, the first without a
+declaration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class PaperCycle:
+    """One row of Tables 3 and 4."""
+
+    T_F: float
+    T_T: float
+    T_D: float
+    T_total: float
+    D0: float
+    D1: float
+    D2: float
+    D3: float
+    declared: bool
+
+    @property
+    def T_D_share(self) -> float:
+        return self.T_D / self.T_total
+
+    @property
+    def D1_over_D0(self) -> float | None:
+        return None if self.D0 == 0 else self.D1 / self.D0
+
+
+@dataclass(frozen=True)
+class PaperRun:
+    """A mission of Tables 2-4: start, declared source and its error against the nominal source."""
+
+    start: tuple[float, float]
+    declared_source: tuple[float, float]
+    error: tuple[float, float]  # (dN, dE)
+    cycles: tuple[PaperCycle, ...]
+
+    @property
+    def final(self) -> PaperCycle:
+        return self.cycles[-1]
+
+
+PAPER_RUNS: dict[str, PaperRun] = {
+    "MSN007r2": PaperRun((-55.5, 82.9), (28.8, -54.4), (-14.6, -0.9),
+                         (PaperCycle(0.0, 228.0, 482.3, 710.3, 164.2, 411.0, 864.7, 1275.7, True),)),
+    "MSN008r1": PaperRun((49.7, -97.8), (6.8, -56.2), (-36.6, 0.9),
+                         (PaperCycle(67.3, 29.6, 550.4, 647.3, 36.7, 60.9, 1013.1, 1074.0, True),)),
+    "MSN008r2": PaperRun((51.6, -99.2), (14.2, -77.6), (-29.2, 22.3),
+                         (PaperCycle(26.0, 0.0, 273.4, 299.4, 9.7, 0.0, 499.9, 499.9, True),)),
+    "MSN009": PaperRun((-58.0, 33.0), (10.9, -72.3), (-32.5, -17.7),
+                       (PaperCycle(500.2, 0.0, 561.4, 1061.6, 4.1, 0.0, 984.2, 984.2, False),
+                        PaperCycle(532.2, 28.7, 209.6, 770.5, 47.0, 55.8, 371.1, 426.9, True))),
+    "MSN010r1": PaperRun((-56.6, 57.2), (10.0, -85.2), (-15.9, -47.0),
+                         (PaperCycle(117.8, 248.9, 169.5, 536.2, 112.3, 437.4, 335.8, 773.2, False),
+                          PaperCycle(905.4, 0.0, 301.0, 1206.4, 9.2, 0.0, 568.5, 568.5, True))),
+    "MSN010r2": PaperRun((-60.3, 71.0), (-8.3, -70.4), (-33.9, -32.2),
+                         (PaperCycle(115.2, 50.3, 160.1, 325.6, 84.2, 96.2, 293.0, 389.2, True),)),
+    "MSN010r3": PaperRun((-59.7, 71.0), (-9.6, -44.7), (-35.5, -6.5),
+                         (PaperCycle(93.1, 15.4, 247.3, 355.8, 18.8, 25.3, 435.6, 460.9, True),)),
+}  # fmt: skip

@@ -1,0 +1,122 @@
+"""``plumetrace report``: one self-contained HTML page for a mission log.
+
+The page holds the run's parameters, the paper's Table 3 and Table 4 rows, the trajectory figure
+(Figs. 10-12), the flow figure (Fig. 9) and the behavior timeline, with the figures embedded as PNG data URIs so
+the file opens offline in any browser.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from matplotlib.figure import Figure
+
+from plumetrace import __version__
+from plumetrace.frames import OpArea
+from plumetrace.metrics import MissionMetrics
+from plumetrace.plots import behavior_timeline_figure, flow_figure, trajectory_figure
+from plumetrace.tables import TABLE3_HEADER, TABLE4_HEADER, table3_rows, table4_rows
+
+_STYLE = """
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto; max-width: 70em;
+       color: #222; line-height: 1.4; padding: 0 1em; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; } h2 { font-size: 1.25em; margin-top: 1.6em; }
+table { border-collapse: collapse; margin: 0.5em 0; font-size: 0.9em; }
+th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; white-space: nowrap; }
+th { background: #f3f3f3; }
+img { max-width: 100%; height: auto; border: 1px solid #eee; }
+pre { background: #f7f7f7; padding: 0.8em; overflow-x: auto; font-size: 0.85em; }
+.muted { color: #666; font-size: 0.9em; }
+"""
+
+
+def png_data_uri(fig: Figure) -> str:
+    """The figure as a ``data:image/png;base64,...`` URI."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in rows)
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _dl(items: Sequence[tuple[str, Any]]) -> str:
+    rows = [(k, v) for k, v in items if v is not None]
+    return _table(("", ""), [(k, str(v)) for k, v in rows]).replace("<thead><tr><th></th><th></th></tr></thead>", "")
+
+
+def render_report(
+    log: dict[str, Any],
+    metrics: MissionMetrics,
+    meta: dict[str, Any],
+    name: str,
+    oparea: OpArea | None,
+    source: tuple[float, float] | None,
+) -> str:
+    """The HTML page as a string."""
+    figures = {
+        "Trajectory": trajectory_figure(log, oparea, source=source, title=name),
+        "Flow estimate": flow_figure(log, title="Flow (as in the paper's Fig. 9)"),
+        "Behavior timeline": behavior_timeline_figure(log, title="Which behavior was in control when"),
+    }
+    declared = metrics.declared_source
+    summary = [
+        ("run", name),
+        ("seed", meta.get("seed")),
+        ("status", meta.get("message") or meta.get("status")),
+        ("AMP hand-back", meta.get("handback_reason")),
+        ("samples", len(log["t"])),
+        ("duration", f"{log['t'][-1] - log['t'][0]:.1f} s"),
+        ("detections", int(log["detect"].sum())),
+        ("search cycles", len(metrics.cycles)),
+        ("declared source (N, E)", None if declared is None else f"({declared[0]:.1f}, {declared[1]:.1f}) m"),
+        ("true source (N, E)", None if source is None else f"({source[0]:.1f}, {source[1]:.1f}) m"),
+        (
+            "declaration error",
+            None
+            if metrics.error is None
+            else f"{metrics.error[2]:.1f} m (dN {metrics.error[0]:+.1f}, dE {metrics.error[1]:+.1f})",
+        ),
+    ]
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>plumetrace report: {html.escape(name)}</title>",
+        f"<style>{_STYLE}</style></head><body>",
+        f"<h1>Mission report: {html.escape(name)}</h1>",
+        f'<p class="muted">plumetrace {__version__}: metrics as defined in Section V of Li, Farrell, Pang and '
+        "Arrieta (t2: first time within 13 m of the declared location).</p>",
+        "<h2>Run</h2>",
+        _dl(summary),
+        "<h2>Times (Table 3)</h2>",
+        _table(TABLE3_HEADER, table3_rows(metrics, name, log["t"], log["north"], log["east"])),
+        "<h2>Distances (Table 4)</h2>",
+        _table(TABLE4_HEADER, table4_rows(metrics, name)),
+    ]
+    for title, fig in figures.items():
+        parts += [f"<h2>{html.escape(title)}</h2>", f'<img alt="{html.escape(title)}" src="{png_data_uri(fig)}">']
+    if meta.get("scenario_toml"):
+        parts += ["<h2>Scenario file</h2>", f"<pre>{html.escape(meta['scenario_toml'])}</pre>"]
+    parts += [
+        "<h2>Metrics (JSON)</h2>",
+        f"<pre>{html.escape(json.dumps(metrics.as_dict(), indent=2))}</pre>",
+        "</body></html>",
+    ]
+    return "\n".join(parts)
+
+
+def write_report(html_text: str, out_dir: Path) -> Path:
+    """Write ``report.html`` into ``out_dir`` (created if needed)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "report.html"
+    path.write_text(html_text, encoding="utf-8")
+    return path

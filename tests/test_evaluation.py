@@ -1,0 +1,207 @@
+"""Evaluation commands: analyze (with its refusals), report (HTML, in headless Chromium when available), replay,
+the seven presets and compare-paper."""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from plumetrace.cli import main
+from plumetrace.compare import comparison_rows, run_one
+from plumetrace.paper import PAPER_RUNS
+from plumetrace.scenario import load_scenario, preset_names
+from plumetrace.sim import simulate
+from plumetrace.summary import write_run
+
+CSV_HEADER = "t,north,east,detect,behavior,control,declared_north,declared_east\n"
+
+
+def external_csv(path: Path, rows: list[str] | None = None) -> Path:
+    """A minimal log from 'another system': straight north at 1 m/s, detections at 30 and 45 s, declared at 90."""
+    if rows is None:
+        rows = []
+        for t in range(0, 101):
+            detect = 1 if t in (30, 45) else 0
+            behavior = "find_plume" if t < 30 else "track_in"
+            control = "mission_a" if t < 10 else "amp"
+            declared = "60.0,0.0" if t >= 90 else ","
+            rows.append(f"{t},{float(t)},0.0,{detect},{behavior},{control},{declared}")
+    path.write_text(CSV_HEADER + "\n".join(rows) + "\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def sim_log(tmp_path_factory) -> Path:
+    scenario = load_scenario("MSN008r1").replace(duration_s=400.0)
+    out = tmp_path_factory.mktemp("run")
+    write_run(simulate(scenario, 0), out)  # seed 0 finds the plume within 400 s
+    return out / "log.parquet"
+
+
+def test_analyze_json_of_an_external_csv_log(tmp_path: Path, capsys) -> None:
+    log = external_csv(tmp_path / "other.csv")
+    assert main(["analyze", str(log), "--json", "--source", "62,0"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    (c,) = out["cycles"]
+    assert (c["t0"], c["t1"], c["t2"], c["t3"]) == (10.0, 30.0, 47.0, 90.0)
+    assert (c["T_F"], c["T_T"], c["T_D"], c["D0"], c["D1"], c["D2"]) == (20.0, 17.0, 43.0, 30.0, 17.0, 43.0)
+    assert out["declared_source"] == {"north": 60.0, "east": 0.0}
+    assert out["error"] == {"dN": -2.0, "dE": 0.0, "distance": 2.0}
+
+
+def test_analyze_tables_text_and_markdown(tmp_path: Path, capsys) -> None:
+    log = external_csv(tmp_path / "other.csv")
+    assert main(["analyze", str(log)]) == 0
+    text = capsys.readouterr().out
+    assert "Times (Table 3)" in text and "20.0 [10.0, 30.0] 25.0%" in text and "no true source known" in text
+    assert main(["analyze", str(log), "--markdown"]) == 0
+    md = capsys.readouterr().out
+    assert "| other | 1 | (10.0, 0.0) | (60.0, 0.0) |" in md
+    assert re.search(r"\| other \| 1 \| 30\.0 \| 17\.0 \| 43\.0 \| 60\.0 \| 0\.57 \| 28\.3% \| Yes \|", md)
+
+
+def test_analyze_a_plumetrace_log_uses_its_true_source(sim_log: Path, capsys) -> None:
+    assert main(["analyze", str(sim_log), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["cycles"][0]["t0"] > 0 and out["cycles"][0]["t1"] is not None
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (lambda rows: [r.replace("0.0,0,", "0.0,", 1) for r in rows], "Expected 8 columns, got 7"),  # short rows
+        (
+            lambda rows: [*rows[:5], "5,abc,0.0,0,find_plume,mission_a,,", *rows[6:]],
+            "column 'north', row 6 = 'abc': must be a number",
+        ),
+        (
+            lambda rows: [*rows[:7], "3,7.0,0.0,0,find_plume,mission_a,,", *rows[8:]],
+            "column 't', row 8 = 3.0: time goes backwards",
+        ),
+        (
+            lambda rows: [*rows[:2], "2,2.0,0.0,yes,find_plume,mission_a,,", *rows[3:]],
+            "column 'detect', row 3 = 'yes': must be 0/1 or true/false",
+        ),
+        (
+            lambda rows: [*rows[:2], "2,2.0,0.0,0,flying,mission_a,,", *rows[3:]],
+            "column 'behavior', row 3 = 'flying': must be one of",
+        ),
+        (
+            lambda rows: [*rows[:2], "2,inf,0.0,0,find_plume,mission_a,,", *rows[3:]],
+            "column 'north', row 3 = inf: must be a finite number",
+        ),
+    ],
+)
+def test_analyze_refuses_bad_logs_naming_column_and_row(tmp_path: Path, capsys, mutate, message) -> None:
+    good = [f"{t},{float(t)},0.0,0,find_plume,mission_a,," for t in range(20)]
+    log = tmp_path / "bad.csv"
+    log.write_text(CSV_HEADER + "\n".join(mutate(good)) + "\n")
+    assert main(["analyze", str(log)]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_analyze_refuses_a_log_without_a_required_column(tmp_path: Path, capsys) -> None:
+    log = tmp_path / "nodetect.csv"
+    log.write_text("t,north,east\n0,0,0\n1,1,0\n")
+    assert main(["analyze", str(log)]) == 2
+    assert "column 'detect' = '(absent)': is required" in capsys.readouterr().err
+    assert main(["analyze", str(tmp_path / "missing.parquet")]) == 2
+
+
+def _report(sim_log: Path, tmp_path: Path, capsys) -> tuple[Path, str]:
+    assert main(["report", str(sim_log), "--out", str(tmp_path)]) == 0
+    assert "report written" in capsys.readouterr().out
+    path = tmp_path / "report.html"
+    return path, path.read_text()
+
+
+def test_report_is_one_self_contained_page(sim_log: Path, tmp_path: Path, capsys) -> None:
+    _path, page = _report(sim_log, tmp_path, capsys)
+    assert page.startswith("<!DOCTYPE html>") and "Times (Table 3)" in page and "Distances (Table 4)" in page
+    assert not re.search(r'(src|href)="(http|//|/)', page)  # nothing fetched from outside
+    images = re.findall(r'src="data:image/png;base64,([^"]+)"', page)
+    assert len(images) == 3
+    for data in images:
+        png = base64.b64decode(data)
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5_000
+    assert "[scenario]" in page  # the scenario file is shown
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on this machine (apt-get install chromium)")
+def test_report_renders_in_headless_chromium(sim_log: Path, tmp_path: Path, capsys) -> None:
+    path, _ = _report(sim_log, tmp_path, capsys)
+    shot = tmp_path / "shot.png"
+    cmd = [
+        CHROMIUM,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={tmp_path / 'profile'}",
+        "--window-size=1200,2400",
+        f"--screenshot={shot}",
+        path.as_uri(),
+    ]
+    subprocess.run(cmd, capture_output=True, timeout=120, check=False)
+    assert shot.exists()
+    pixels = np.asarray(Image.open(shot).convert("L"), dtype=float)
+    assert pixels.shape[0] >= 2000
+    # Rendered: text and the embedded figures make the page far from blank.
+    assert pixels.std() > 20 and (pixels < 128).mean() > 0.01
+
+
+def test_replay_writes_a_gif_with_the_expected_frames(tmp_path: Path, capsys) -> None:
+    log = external_csv(tmp_path / "other.csv")
+    out = tmp_path / "replay.gif"
+    assert main(["replay", str(log), "--out", str(out), "--step", "5"]) == 0
+    assert "21 frames" in capsys.readouterr().out
+    with Image.open(out) as gif:
+        assert gif.n_frames == 21  # t = 0, 5, ..., 100
+    assert main(["replay", str(log), "--out", str(out), "--step", "5"]) == 2  # exists, no --force
+    assert main(["replay", str(log), "--out", str(tmp_path / "replay.avi")]) == 2
+
+
+def test_replay_of_a_simulated_run_draws_the_filaments(sim_log: Path, tmp_path: Path) -> None:
+    from plumetrace.log import read_log, read_metadata
+    from plumetrace.replay import frame_times, simulated_filaments
+
+    log, meta = read_log(sim_log), read_metadata(sim_log)
+    times = frame_times(log["t"], 50.0)
+    snaps = simulated_filaments(meta, times, log)
+    assert snaps is not None and [s.t for s in snaps] == list(times)
+    assert all(s.north.size > 100 for s in snaps)  # the spun-up plume is there from the start
+    assert main(["replay", str(sim_log), "--out", str(tmp_path / "sim.gif"), "--step", "50"]) == 0
+
+
+def test_the_seven_in_water_runs_are_presets(capsys) -> None:
+    assert set(PAPER_RUNS) <= set(preset_names())
+    assert main(["scenarios"]) == 0
+    listing = capsys.readouterr().out.splitlines()
+    assert len(listing) == len(preset_names()) and any("(default)" in line for line in listing)
+    for name, run in PAPER_RUNS.items():
+        s = load_scenario(name)
+        assert s.mission.start == run.start
+        area = s.mission.oparea
+        assert area.contains(*area.to_planning(*s.world.source))
+
+
+def test_compare_paper_rows(capsys) -> None:
+    outcomes = [run_one(("MSN010r3", 0))]
+    rows = comparison_rows(outcomes)
+    assert rows[0][:2] == ["MSN010r3", "sim (1 seeds)"] and rows[1][1] == "paper"
+    assert rows[1][2:5] == ["93", "15", "247"]  # Table 3, MSN010r3
