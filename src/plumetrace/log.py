@@ -38,6 +38,7 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
 from plumetrace.errors import ConfigError
+from plumetrace.planner.messages import BEHAVIORS
 
 #: Column name -> Arrow type of a simulated run's log.
 SIM_COLUMNS: dict[str, pa.DataType] = {
@@ -104,19 +105,7 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
 
 #: Columns every log given to ``plumetrace analyze`` must have.
 REQUIRED_COLUMNS = ("t", "north", "east", "detect")
-#: Optional columns it understands.
-OPTIONAL_COLUMNS = ("behavior", "control", "declared_north", "declared_east", "flow_north", "flow_east")
-_BEHAVIOR_NAMES = {
-    "move_to_field",
-    "find_plume",
-    "track_in",
-    "track_out",
-    "reacquire",
-    "declare_source",
-    "safety",
-    "none",
-    "",
-}
+_BEHAVIOR_NAMES = {*BEHAVIORS, ""}
 
 
 def read_log(path: str | Path) -> dict[str, Any]:
