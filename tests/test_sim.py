@@ -138,3 +138,31 @@ def test_bad_scenario_files_are_refused_with_key_value_and_range(tmp_path: Path,
 def test_unknown_preset_lists_the_presets(capsys) -> None:
     assert main(["simulate", "--scenario", "MSN999"]) == 2
     assert "MSN008r1" in capsys.readouterr().err
+
+
+def test_the_planner_runs_identically_on_the_recorded_stream(tmp_path: Path, capsys) -> None:
+    """Simulation and replay through 'plumetrace backseat' give the same commands, line for line."""
+    import io
+
+    from plumetrace.backseat.protocol import encode
+    from plumetrace.backseat.stdio import run
+    from plumetrace.missionfile import load_mission
+    from plumetrace.planner import AdaptiveMissionPlanner, Chem, Command, Declaration, FlowReading, Nav
+
+    scenario = tmp_path / "short.toml"
+    scenario.write_text(load_scenario("MSN008r1").text.replace("duration_s = 2400.0", "duration_s = 600.0"))
+    out = tmp_path / "run"
+    assert main(["simulate", "--scenario", str(scenario), "--seed", "0", "--out", str(out), "--stream"]) == 0
+    capsys.readouterr()
+    stream: list = []
+    simulate(load_scenario(scenario), 0, stream=stream)
+    in_sim = [encode(m) for m in stream if isinstance(m, Command | Declaration)]
+    assert sum(isinstance(m, Nav | Chem | FlowReading) for m in stream) == len(
+        (out / "stream.jsonl").read_text().splitlines()
+    )
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with (out / "stream.jsonl").open() as fh:
+        skipped = run(AdaptiveMissionPlanner(load_mission(out / "mission.toml")), fh, stdout, stderr)
+    assert skipped == 0 and stderr.getvalue() == ""
+    assert stdout.getvalue().splitlines() == in_sim
+    assert len(in_sim) > 500 and any('"behavior":"track_in"' in line for line in in_sim)

@@ -16,7 +16,7 @@ from plumetrace.errors import ConfigError
 
 Handler = Callable[[argparse.Namespace], int]
 #: Files that mark a directory as holding a run.
-RUN_FILES = (Path("log.parquet"), Path("summary.json"), Path("trajectory.png"))
+RUN_FILES = (Path("log.parquet"), Path("summary.json"), Path("trajectory.png"), Path("stream.jsonl"))
 
 
 def _backseat(args: argparse.Namespace) -> int:
@@ -34,13 +34,16 @@ def _backseat(args: argparse.Namespace) -> int:
 def _simulate(args: argparse.Namespace) -> int:
     from plumetrace.scenario import load_scenario
     from plumetrace.sim import simulate
-    from plumetrace.summary import print_summary, write_run
+    from plumetrace.summary import print_summary, write_run, write_stream
 
     scenario = load_scenario(args.scenario)
     out_dir = prepare_out_dir(args.out or f"runs/{scenario.name}-seed{args.seed}", args.force)
+    stream: list[Any] | None = [] if args.stream else None
     with progress_bar(scenario.duration_s, f"{scenario.name} seed {args.seed}") as update:
-        result = simulate(scenario, args.seed, progress=update)
+        result = simulate(scenario, args.seed, progress=update, stream=stream)
     paths = write_run(result, out_dir)
+    if stream is not None:
+        paths.update(write_stream(scenario, stream, out_dir))
     print_summary(result, paths, sys.stdout)
     if result.status in ("blew_up", "lost"):
         print(
@@ -229,6 +232,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random seed of the world (default: 0)")
     p.add_argument("--out", metavar="DIR", help="output directory (default: runs/SCENARIO-seedN)")
     p.add_argument("--force", action="store_true", help="replace an earlier run in DIR")
+    p.add_argument(
+        "--stream",
+        action="store_true",
+        help="also write stream.jsonl (every message the planner received, protocol v1) and mission.toml, "
+        "so that 'plumetrace backseat --mission DIR/mission.toml < DIR/stream.jsonl' replays the planner",
+    )
     p.set_defaults(handler=_simulate)
 
     p = sub.add_parser(

@@ -6,6 +6,7 @@ anything runs; an error names the key, the value and what is allowed.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -82,3 +83,25 @@ def read_oparea(s: Section) -> tuple[OpArea, GeodeticFrame | None]:
         return oparea_from_latlon(corners, None if frame is None else (frame.lat0, frame.lon0))
     except GeometryError as exc:
         raise ConfigError(f"{s.path}.{key}", s.table[key], str(exc), s.source) from None
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)  # a JSON string is a valid TOML basic string
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} to a mission file")
+
+
+def mission_toml(doc: dict[str, Any]) -> str:
+    """The mission-file tables (``oparea``, ``mission``, ``planner``) of a parsed scenario or mission file, as a
+    mission file's text (numbers, strings and lists only, which is all a mission file holds)."""
+    lines = ["# Mission file v1, extracted by plumetrace"]
+    for table in ("oparea", "mission", "planner"):
+        if table in doc:
+            lines += ["", f"[{table}]"] + [f"{k} = {_toml_value(v)}" for k, v in doc[table].items()]
+    return "\n".join(lines) + "\n"

@@ -86,9 +86,11 @@ def simulate(
     seed: int = 0,
     progress: Callable[[float], None] | None = None,
     observer: Callable[[float, World], None] | None = None,
+    stream: list[Any] | None = None,
 ) -> SimResult:
     """Run one mission; ``progress(t)`` is called about every 10 simulated seconds, ``observer(t, world)`` after
-    every flow and plume step (for replays: it may read the world, never change it)."""
+    every flow and plume step (for replays: it may read the world, never change it). When ``stream`` is a list,
+    every message the planner receives and every message it sends is appended to it, in order."""
     wall0 = time.perf_counter()
     mission = scenario.mission
     area = mission.oparea
@@ -171,7 +173,11 @@ def simulate(
             if flow_msg is not None:
                 msgs.append(flow_msg)
             for m in msgs:
-                for out in amp.handle(m):
+                outs = amp.handle(m)
+                if stream is not None:
+                    stream.append(m)
+                    stream.extend(outs)
+                for out in outs:
                     if isinstance(out, Command):
                         cmd_heading, behavior, control = out.heading, out.behavior, out.control
                     elif isinstance(out, Declaration):

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import json
+import tomllib
 from pathlib import Path
 from typing import Any, TextIO
 
 from plumetrace import log as mission_log
+from plumetrace.backseat.protocol import encode
+from plumetrace.missionfile import mission_toml
+from plumetrace.planner.messages import Chem, FlowReading, Nav
 from plumetrace.plots import trajectory_figure
+from plumetrace.scenario import Scenario
 from plumetrace.sim import SimResult
 
 
@@ -45,6 +50,18 @@ def write_run(result: SimResult, out_dir: Path) -> dict[str, Path]:
         out=paths["figure"],
     )
     paths["summary"].write_text(json.dumps(summary_dict(result), indent=2) + "\n", encoding="utf-8")
+    return paths
+
+
+def write_stream(scenario: Scenario, stream: list[Any], out_dir: Path) -> dict[str, Path]:
+    """Write the planner's input messages as protocol v1 lines (``stream.jsonl``) and the mission the planner
+    flew (``mission.toml``); ``plumetrace backseat`` fed with both gives the same commands as the run."""
+    paths = {"stream": out_dir / "stream.jsonl", "mission": out_dir / "mission.toml"}
+    with paths["stream"].open("w", encoding="utf-8") as fh:
+        for message in stream:
+            if isinstance(message, Nav | Chem | FlowReading):
+                fh.write(encode(message) + "\n")
+    paths["mission"].write_text(mission_toml(tomllib.loads(scenario.text)), encoding="utf-8")
     return paths
 
 

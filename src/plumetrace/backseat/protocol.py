@@ -67,10 +67,14 @@ def _num(obj: dict[str, Any], key: str) -> float:
     return float(value)
 
 
-def encode(message: OutputMessage) -> str:
-    """One JSON line for a command or declaration (``None`` fields left out)."""
-    kind = (
-        "command" if isinstance(message, Command) else "declaration" if isinstance(message, Declaration) else "rejected"
-    )
+_KINDS = {Command: "command", Declaration: "declaration", Nav: "nav", Chem: "chem", FlowReading: "flow"}
+
+
+def encode(message: OutputMessage | InputMessage) -> str:
+    """One JSON line for any protocol message (``None`` fields left out); a :class:`Rejected` becomes ``rejected``.
+
+    Floats are written with ``repr`` precision, so :func:`decode` of an input line gives back the same message.
+    """
+    kind = _KINDS.get(type(message), "rejected")
     body = {k: v for k, v in asdict(message).items() if v is not None}
     return json.dumps({"type": kind, **body}, separators=(",", ":"))
