@@ -90,7 +90,7 @@ def test_a_blow_up_stops_with_a_message_and_keeps_the_log(msn008r1, monkeypatch,
 
 def test_simulate_command_writes_log_figure_summary_and_refuses_to_overwrite(tmp_path: Path, capsys) -> None:
     scenario = tmp_path / "short.toml"
-    text = load_scenario("MSN008r1").text.replace("duration_s = 1800.0", "duration_s = 120.0")
+    text = load_scenario("MSN008r1").text.replace("duration_s = 2400.0", "duration_s = 120.0")
     scenario.write_text(text)
     out = tmp_path / "run"
     assert main(["simulate", "--scenario", str(scenario), "--seed", "3", "--out", str(out)]) == 0
@@ -109,7 +109,7 @@ def test_simulate_command_writes_log_figure_summary_and_refuses_to_overwrite(tmp
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (("duration_s = 1800.0", "duration_s = -5.0"), "scenario.duration_s = -5.0"),
+        (("duration_s = 2400.0", "duration_s = -5.0"), "scenario.duration_s = -5.0"),
         (("strength_g_per_min = 2.0", "strength_g_per_min = 0.0"), "world.plume.strength_g_per_min = 0.0"),
         (("strength_g_per_min = 2.0", "strenght = 2.0"), "world.plume.strenght = 2.0: unknown key"),
         (("mean_speed = 0.075", "mean_speed = 9.0"), "world.flow.mean_speed = 9.0"),
