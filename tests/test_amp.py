@@ -319,3 +319,29 @@ def test_track_out_on_the_last_detection_point_keeps_a_defined_offset() -> None:
     d.second(0.0, 0.0)  # Track-Out with the vehicle exactly on (x_last, y_last): phi undefined
     cmd = d.commands()[-1]
     assert cmd.behavior == "track_out" and angle_close(cmd.heading, 190.0)  # beta = +10 (sign(0) = +1)
+
+
+def test_headings_in_the_papers_rotated_oparea() -> None:
+    """Track-In, Track-Out and Safety in compass terms in the MSN007r2-MSN009 OpArea (long axis at 136.8 deg)."""
+    from helpers import PAPER_CORNERS
+
+    mission = make_mission(corners=PAPER_CORNERS, start=(0.0, 0.0))
+    area = mission.oparea
+    flow = (math.cos(math.radians(135.0)) * 0.1, math.sin(math.radians(135.0)) * 0.1)  # toward 135 deg
+    d = Driver(mission)
+    d.second(0.0, 0.0, flow=flow)
+    d.second(0.0, 0.0, samples=(1.0,) + (0.0,) * 8)  # detection at (0, 0)
+    d.second(0.0, 0.0)
+    assert d.commands()[-1].behavior == "track_in" and angle_close(d.commands()[-1].heading, 315.0, 1e-6)
+    # Vehicle 5 m from the last detection point on bearing 335 (up-flow, to the right): the bearing back to the
+    # point is phi = 155, delta_phi = 135 - 155 = -20, beta = -10, theta = 135 + 180 - 10 = 305.
+    n, e = 5 * math.cos(math.radians(335.0)), 5 * math.sin(math.radians(335.0))
+    d.second(n, e)
+    d.second(n, e)
+    assert d.commands()[-1].behavior == "track_out" and angle_close(d.commands()[-1].heading, 305.0, 1e-6)
+    # 5 m beyond X_max on the long axis: Safety steers straight back, along the axis toward the centre.
+    n, e = area.to_ne(area.x_max + 5.0, 0.0)
+    for _ in range(12):
+        d.second(n, e)
+    cmd = d.commands()[-1]
+    assert cmd.behavior == "safety" and angle_close(cmd.heading, area.axis_bearing_deg + 180.0, 1e-6)
