@@ -217,6 +217,7 @@ def test_find_plume_timeout_hands_back() -> None:
         Nav(t=math.nan, north=0.0, east=0.0, heading=0.0),
         Nav(t=5.0, north=math.inf, east=0.0, heading=0.0),
         Nav(t=5.0, heading=0.0),
+        Nav(t=5.0, north=0.0, east=0.0, heading=0.0, v_north=1.0),  # half a velocity over ground
         Nav(t=5.0, lat=32.9, lon=-118.5, heading=0.0),  # no geodetic origin in this mission
         Chem(t=5.0, value=math.nan),
         Chem(t=1.0, value=0.5),  # older than the last accepted message

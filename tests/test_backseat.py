@@ -124,6 +124,7 @@ def test_good_mission_file(tmp_path: Path) -> None:
         (("[-100.0, -50.0]]", "[-100.0, -40.0]]"), "oparea.corners"),
         (("[planner]", "[plannr]"), "plannr"),
         (("speed = 1.5", "speed = 1.5\nspeed = 2"), "not valid TOML"),
+        (("start = [0.0, 0.0]", "start = [200.0, 0.0]"), "mission.toml: mission.start = [200.0, 0.0]: must lie inside"),
     ],
 )
 def test_bad_mission_files_name_key_value_and_range(tmp_path: Path, edit, message, capsys) -> None:

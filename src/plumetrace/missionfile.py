@@ -38,15 +38,11 @@ def mission_from_dict(doc: dict[str, Any], source: str | None = None) -> Mission
     m.finish()
     params = PlannerParams.from_mapping(root.section("planner").table, source)
     root.finish()
-    return Mission(
-        oparea=oparea,
-        speed=speed,
-        altitude=altitude,
-        start=start,
-        home=home,
-        geodetic=geodetic,
-        params=params,
-    )
+    try:
+        return Mission(oparea=oparea, speed=speed, altitude=altitude, start=start, home=home, geodetic=geodetic,
+                       params=params)  # fmt: skip
+    except ConfigError as exc:  # the cross-checks of Mission itself (start inside the OpArea)
+        raise ConfigError(exc.key, exc.value, exc.allowed, source) from None
 
 
 def read_oparea(s: Section) -> tuple[OpArea, GeodeticFrame | None]:

@@ -95,4 +95,4 @@ def print_summary(result: SimResult, paths: dict[str, Path], out: TextIO) -> Non
         )
     if result.handback_reason:
         print(f"  AMP handed back: {result.handback_reason}", file=out)
-    print(f"  log {paths['log']}, figure {paths['figure']}, summary {paths['summary']}", file=out)
+    print("  " + ", ".join(f"{name} {path}" for name, path in paths.items()), file=out)

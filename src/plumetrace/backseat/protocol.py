@@ -61,10 +61,16 @@ def _num(obj: dict[str, Any], key: str) -> float:
         raise _FieldError(f"field {key!r} is missing")
     value = obj[key]
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise _FieldError(f"field {key!r} = {value!r} is not a number")
+        raise _FieldError(f"field {key!r} = {_short(value)} is not a number")
     if not is_finite(value):
-        raise _FieldError(f"field {key!r} = {value!r} is not finite")
+        raise _FieldError(f"field {key!r} = {_short(value)} is not finite")
     return float(value)
+
+
+def _short(value: Any, limit: int = 40) -> str:
+    """``repr`` of a value, cut to ``limit`` characters for the report."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 _KINDS = {Command: "command", Declaration: "declaration", Nav: "nav", Chem: "chem", FlowReading: "flow"}

@@ -113,6 +113,8 @@ class AdaptiveMissionPlanner:
         if self._last_t is not None and m.t < self._last_t:
             return f"timestamp {m.t} is older than the last accepted one ({self._last_t})"
         if isinstance(m, Nav):
+            if (m.v_north is None) != (m.v_east is None):
+                return "nav gives only one of v_north and v_east (the velocity over ground needs both)"
             if m.north is not None and m.east is not None:
                 return None
             if m.lat is None or m.lon is None:

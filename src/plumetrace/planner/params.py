@@ -119,14 +119,15 @@ class PlannerParams:
     def from_mapping(cls, values: dict[str, Any], source: str | None = None) -> PlannerParams:
         """Build from a ``[planner]`` table, refusing unknown keys."""
         known = {f.name for f in fields(cls)}
+        checked: dict[str, float | int] = {}
         for key, value in values.items():
             if key not in known:
                 raise ConfigError(
                     f"planner.{key}", value, f"unknown key; allowed keys: {', '.join(sorted(known))}", source
                 )
-            PARAMETER_SPECS[key].check(f"planner.{key}", value, source)
+            checked[key] = PARAMETER_SPECS[key].check(f"planner.{key}", value, source)
         try:
-            return cls(**values)
+            return cls(**checked)  # type: ignore[arg-type]
         except ConfigError as exc:
             raise ConfigError(exc.key, exc.value, exc.allowed, source) from None
 
