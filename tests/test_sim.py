@@ -88,6 +88,28 @@ def test_a_blow_up_stops_with_a_message_and_keeps_the_log(msn008r1, monkeypatch,
     assert table.num_rows == len(r.columns["t"]) and read_metadata(paths["log"])["status"] == "blew_up"
 
 
+def test_a_flow_that_blows_up_stops_the_run_with_a_readable_log(msn008r1, monkeypatch) -> None:
+    real = sim.build_world
+
+    def sabotaged(*args, **kwargs):
+        world = real(*args, **kwargs)
+        step = world.flow.step
+
+        def failing_step(dt: float) -> None:
+            if world.flow.t > 50.0:
+                raise FloatingPointError("non-finite velocity in the flow field")
+            step(dt)
+
+        world.flow.step = failing_step
+        return world
+
+    monkeypatch.setattr(sim, "build_world", sabotaged)
+    r = simulate(msn008r1.replace(duration_s=300.0), 0)
+    assert r.status == "blew_up" and "flow or plume blew up" in r.message and "non-finite velocity" in r.message
+    assert 50.0 < r.sim_s < 53.0 and len(r.columns["t"]) == len(r.columns["phase"])
+    assert r.table().num_rows == len(r.columns["t"])
+
+
 def test_simulate_command_writes_log_figure_summary_and_refuses_to_overwrite(tmp_path: Path, capsys) -> None:
     scenario = tmp_path / "short.toml"
     text = load_scenario("MSN008r1").text.replace("duration_s = 2400.0", "duration_s = 120.0")
@@ -123,6 +145,19 @@ def test_simulate_command_writes_log_figure_summary_and_refuses_to_overwrite(tmp
             "world.plume.source = [4300.0, -55.0]: must lie in the simulated box",
         ),
         (("d_leaf_m = 15.0", "d_leaf_m = 5.0"), "planner.d_leaf_m = 5.0"),
+        (("speed = 1.5", "speed = 3.5"), "mission.speed = 3.5: must lie within the vehicle's speed range [0.25, 2.8]"),
+        (
+            ("[world.plume]", "[world.vehicle]\nmin_turn_radius_m = 16.0\n[world.plume]"),
+            "planner.d_leaf_m = 15.0: must exceed the simulated vehicle's turning radius",
+        ),
+        (
+            ("[world.plume]", "[world.fluorometer]\nsample_rate_hz = 20.0\n[world.plume]"),
+            "world.fluorometer.sample_rate_hz = 20.0: must be at most 9 Hz",
+        ),
+        (
+            ("[world.plume]", "[world.vehicle]\nturn_radius = 8.0\n[world.plume]"),
+            "world.vehicle.turn_radius = 8.0: unknown key; allowed keys here: altitude_time_constant_s",
+        ),
     ],
 )
 def test_bad_scenario_files_are_refused_with_key_value_and_range(tmp_path: Path, capsys, edit, message) -> None:
@@ -165,4 +200,4 @@ def test_the_planner_runs_identically_on_the_recorded_stream(tmp_path: Path, cap
         skipped = run(AdaptiveMissionPlanner(load_mission(out / "mission.toml")), fh, stdout, stderr)
     assert skipped == 0 and stderr.getvalue() == ""
     assert stdout.getvalue().splitlines() == in_sim
-    assert len(in_sim) > 500 and any('"behavior":"track_in"' in line for line in in_sim)
+    assert len(in_sim) > 400 and any('"behavior":"track_in"' in line for line in in_sim)

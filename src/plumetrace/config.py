@@ -8,7 +8,7 @@ refuses keys nobody asked for. Nothing runs until the whole file has been read.
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -124,14 +124,15 @@ class Section:
             raise ConfigError(self._key(key), value, f"must be a list of {what}[a, b] pairs", self.source)
         return [as_point(f"{self._key(key)}[{i}]", v, self.source) for i, v in enumerate(value)]
 
-    def finish(self) -> None:
-        """Refuse any key that no getter asked for."""
+    def finish(self, allowed: Iterable[str] | None = None) -> None:
+        """Refuse any key that no getter asked for; the message lists the keys asked for and ``allowed`` (the valid
+        keys that were not set)."""
         unknown = sorted(set(self.table) - self._used)
         if unknown:
-            allowed = ", ".join(sorted(self._used)) or "(none)"
+            names = ", ".join(sorted(self._used.union(allowed or ()))) or "(none)"
             raise ConfigError(
                 self._key(unknown[0]),
                 self.table[unknown[0]],
-                f"unknown key; allowed keys here: {allowed}",
+                f"unknown key; allowed keys here: {names}",
                 self.source,
             )

@@ -10,11 +10,12 @@ A simulated run writes one row per 9 Hz sensor tick. Columns (units in brackets)
 ``heading``               true compass heading [deg]
 ``speed``                 speed through water [m/s]
 ``altitude``              altitude above the bottom [m]
-``conc``                  fluorometer sample [sensor units]
+``conc``                  fluorometer sample, empty on ticks without one [sensor units]
 ``detect``                the sample counts as a detection for the planner (above threshold, navigated
                           position inside the OpArea) [bool]
 ``current_north/east``    true water velocity at the vehicle [m/s]
-``flow_north/east``       the planner's averaged flow estimate, empty before the first one [m/s]
+``flow_north/east``       the planner's averaged flow estimate, empty before the first one and outside the
+                          ``amp`` phase [m/s]
 ``behavior``              behavior of the latest command (protocol v1 names)
 ``control``               ``amp`` or ``mission_a``
 ``cmd_heading``           latest commanded heading [deg]
@@ -22,8 +23,9 @@ A simulated run writes one row per 9 Hz sensor tick. Columns (units in brackets)
 ``n_filaments``           live plume filaments
 ========================  =====================================================================
 
-Parquet files carry the run's metadata (scenario, seed, OpArea, true source) as JSON under the key
-``plumetrace``.
+Parquet files carry the run's metadata as JSON under the key ``plumetrace``: ``scenario``, ``seed``, ``status``,
+``message``, ``source`` (true, N-E m), ``oparea_corners_ne``, ``threshold``, ``handback_reason``, ``scenario_toml``
+(the scenario file as written) and ``counters`` (navigation fixes, filaments released, planner rejections).
 """
 
 from __future__ import annotations

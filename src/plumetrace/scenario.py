@@ -29,6 +29,8 @@ from plumetrace.planner.params import Mission
 from plumetrace.world.scenario import WorldSpec, check_world, read_world
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "data" / "scenarios"
+#: The simulator's tick (the REMUS fluorometer rate), Hz; ``sim.py`` steps the vehicle at this rate.
+TICK_HZ = 9.0
 DEFAULT_SCENARIO = "MSN008r1"
 
 
@@ -118,7 +120,19 @@ def scenario_from_dict(doc: dict[str, Any], source: str | None = None, text: str
         domain_margin_m=s.number("domain_margin_m", 80.0, lo=10.0, hi=1e4, unit="m"),
         text=text,
     )
-    s.finish()
+    s.finish(
+        allowed=[
+            "name",
+            "description",
+            "launch",
+            "launch_heading_deg",
+            "rendezvous",
+            "duration_s",
+            "plume_dt_s",
+            "spinup_s",
+            "domain_margin_m",
+        ]
+    )
     root.finish()
     n0, n1, e0, e1 = scenario.domain
     for key, point in (
@@ -134,5 +148,33 @@ def scenario_from_dict(doc: dict[str, Any], source: str | None = None, text: str
                 f"east [{e0:.0f}, {e1:.0f}] m (the OpArea plus scenario.domain_margin_m)",
                 source,
             )
+    _check_consistent(scenario, source)
     check_world(world, scenario.domain, source)
     return scenario
+
+
+def _check_consistent(s: Scenario, source: str | None) -> None:
+    """The mission must be flyable by the simulated vehicle and sensed by the simulated sensors."""
+    v, prm = s.world.vehicle, s.mission.params
+    if not v.min_speed_mps <= s.mission.speed <= v.max_speed_mps:
+        raise ConfigError(
+            "mission.speed",
+            s.mission.speed,
+            f"must lie within the vehicle's speed range [{v.min_speed_mps:g}, {v.max_speed_mps:g}] m/s (world.vehicle)",
+            source,
+        )
+    if prm.d_leaf_m <= v.min_turn_radius_m:
+        raise ConfigError(
+            "planner.d_leaf_m",
+            prm.d_leaf_m,
+            f"must exceed the simulated vehicle's turning radius "
+            f"world.vehicle.min_turn_radius_m = {v.min_turn_radius_m:g} m",
+            source,
+        )
+    if s.world.fluorometer.sample_rate_hz > TICK_HZ:
+        raise ConfigError(
+            "world.fluorometer.sample_rate_hz",
+            s.world.fluorometer.sample_rate_hz,
+            f"must be at most {TICK_HZ:g} Hz, the simulator's tick",
+            source,
+        )

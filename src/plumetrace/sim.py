@@ -28,10 +28,9 @@ from plumetrace.frames import direction_deg
 from plumetrace.metrics import MissionMetrics, mission_metrics
 from plumetrace.planner.amp import AdaptiveMissionPlanner
 from plumetrace.planner.messages import Chem, Command, Declaration, FlowReading, Nav, Rejected
-from plumetrace.scenario import Scenario
+from plumetrace.scenario import TICK_HZ, Scenario
 from plumetrace.world.scenario import World, build_world
 
-TICK_HZ = 9.0
 #: Distance beyond the simulated box at which the vehicle counts as lost, m.
 LOST_DISTANCE_M = 500.0
 #: Mission A's arrival radius at the AMP start and at the rendezvous, m.
@@ -103,6 +102,7 @@ def simulate(
         seed,
         spinup_s=scenario.spinup_s,
         plume_dt_s=scenario.plume_dt_s,
+        launch_altitude=mission.altitude,
     )
     flow, plume, vehicle, nav, fluor, adcp = (
         world.flow,
@@ -123,12 +123,12 @@ def simulate(
     amp: AdaptiveMissionPlanner | None = None
     phase = "transit"
     behavior, control = "none", "mission_a"
-    cmd_heading = vehicle.heading_deg
+    cmd_heading, cmd_speed, cmd_altitude = vehicle.heading_deg, mission.speed, mission.altitude
     declaration: Declaration | None = None
     handback_reason: str | None = None
     ground = (0.0, 0.0)
     rejected = 0
-    next_plume_t = 0.0
+    next_plume_t = scenario.plume_dt_s  # samples in [k dt, (k + 1) dt) see the field of time k dt
     status, message = "duration", f"duration of {scenario.duration_s:g} s reached"
     north_min, north_max, east_min, east_max = scenario.domain
     rv_n, rv_e = scenario.rendezvous_point
@@ -136,16 +136,25 @@ def simulate(
     k = 0
     for k in range(n_max):
         t = k / TICK_HZ
-        while t >= next_plume_t - 1e-9:
-            plume.step(scenario.plume_dt_s)
-            flow.step(scenario.plume_dt_s)
-            next_plume_t += scenario.plume_dt_s
-            if observer is not None:
-                observer(t, world)
+        try:
+            while t >= next_plume_t - 1e-9:
+                plume.step(scenario.plume_dt_s)
+                flow.step(scenario.plume_dt_s)
+                next_plume_t += scenario.plume_dt_s
+                if observer is not None:
+                    observer(t, world)
+        except (FloatingPointError, ValueError) as exc:
+            status, message = "blew_up", f"the flow or plume blew up at t = {t:.1f} s ({exc})"
+            k -= 1
+            break
         cur_n, cur_e = flow.velocity_at(vehicle.north, vehicle.east)
         nav_n, nav_e = nav.step(t, vehicle.north, vehicle.east, vehicle.heading_deg, vehicle.speed)
         sensor_n, sensor_e = vehicle.sensor_position()
-        conc = fluor.sample(t, sensor_n, sensor_e, vehicle.altitude)
+        chem_msg: Chem | None = None
+        conc = math.nan
+        if fluor.due(t):
+            conc = fluor.sample(t, sensor_n, sensor_e, vehicle.altitude)
+            chem_msg = Chem(t=t, value=conc)
         flow_msg: FlowReading | None = None
         if adcp.due(t):
             reading = adcp.sample(t, (cur_n, cur_e), (vehicle.v_north, vehicle.v_east))
@@ -168,10 +177,8 @@ def simulate(
                     v_north=ground[0],
                     v_east=ground[1],
                 ),
-                Chem(t=t, value=conc),
             ]
-            if flow_msg is not None:
-                msgs.append(flow_msg)
+            msgs += [m for m in (chem_msg, flow_msg) if m is not None]
             for m in msgs:
                 outs = amp.handle(m)
                 if stream is not None:
@@ -179,7 +186,8 @@ def simulate(
                     stream.extend(outs)
                 for out in outs:
                     if isinstance(out, Command):
-                        cmd_heading, behavior, control = out.heading, out.behavior, out.control
+                        cmd_heading, cmd_speed, cmd_altitude = out.heading, out.speed, out.altitude
+                        behavior, control = out.behavior, out.control
                     elif isinstance(out, Declaration):
                         declaration = out
                     elif isinstance(out, Rejected):
@@ -213,7 +221,8 @@ def simulate(
         if phase == "return" and math.hypot(nav_n - rv_n, nav_e - rv_e) <= MISSION_A_ARRIVE_M:
             status, message = "rendezvous", f"Mission A reached the rendezvous at t = {t:.1f} s"
             break
-        if not all(math.isfinite(v) for v in (vehicle.north, vehicle.east, cur_n, cur_e, nav_n, nav_e, conc)):
+        state = (vehicle.north, vehicle.east, cur_n, cur_e, nav_n, nav_e, 0.0 if chem_msg is None else conc)
+        if not all(math.isfinite(v) for v in state):
             status, message = "blew_up", f"non-finite state at t = {t:.1f} s (vehicle, flow or navigation)"
             break
         outside = max(
@@ -224,7 +233,7 @@ def simulate(
             break
         if progress is not None and k % 90 == 0:
             progress(t)
-        vehicle.step(1.0 / TICK_HZ, cmd_heading, mission.speed, mission.altitude, (cur_n, cur_e))
+        vehicle.step(1.0 / TICK_HZ, cmd_heading, cmd_speed, cmd_altitude, (cur_n, cur_e))
 
     rows = k + 1
     columns: dict[str, Any] = {name: arr[:rows] for name, arr in f64.items()}

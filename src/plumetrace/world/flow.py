@@ -249,7 +249,7 @@ class MeanderingFlow(_GriddedFlow):
         check_range("meander", meander, 0.0, 5.0, unit="m/s")
         check_range("meander_omega", meander_omega, 0.0, 10.0, lo_open=True, unit="rad/s")
         check_range("meander_zeta", meander_zeta, 0.0, 10.0, lo_open=True)
-        check_range("spacing", spacing, 0.1, lo_open=False, unit="m")
+        check_range("spacing", spacing, 2.0, 100.0, unit="m")  # the field is coarse: 5-10 m (Farrell et al.)
         check_range("k_north", k_north, 0.0, 1e4, unit="m^2/s")
         check_range("k_east", k_east, 0.0, 1e4, unit="m^2/s")
         check_range("spinup_s", spinup_s, 0.0, 1e6, unit="s")

@@ -97,10 +97,11 @@ def build_world(
     *,
     spinup_s: float = 0.0,
     plume_dt_s: float = 1.0,
+    launch_altitude: float = 0.0,
 ) -> World:
     """Build the world in the box ``domain`` (north_min, north_max, east_min, east_max), the vehicle at rest at
-    ``launch``; the plume is developed for ``spinup_s`` s first. Every component draws from its own stream of
-    ``numpy.random.SeedSequence(seed)``, so the same seed gives the same world."""
+    ``launch`` and ``launch_altitude`` m; the plume is developed for ``spinup_s`` s first. Every component draws
+    from its own stream of ``numpy.random.SeedSequence(seed)``, so the same seed gives the same world."""
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
     flow: Flow
     if spec.flow_kind == "meander":
@@ -111,7 +112,7 @@ def build_world(
     if spinup_s > 0.0:
         spin_up(plume, flow, spinup_s, plume_dt_s)
         flow.t = plume.t = 0.0
-    vehicle = Vehicle(spec.vehicle, launch[0], launch[1], launch_heading_deg)
+    vehicle = Vehicle(spec.vehicle, launch[0], launch[1], launch_heading_deg, altitude=launch_altitude)
     navigation = LBLNavigation(spec.navigation, streams[2], launch[0], launch[1])
     fluorometer = Fluorometer(spec.fluorometer, plume.concentration_at, streams[3])
     adcp = ADCP(spec.adcp, streams[4])
@@ -133,14 +134,19 @@ def check_world(spec: WorldSpec, domain: tuple[float, float, float, float], sour
 def _options(s: Section, constructor: Callable[..., Any]) -> dict[str, Any]:
     """Keyword options of ``constructor`` set in section ``s`` (numbers only), type-checked; defaults omitted."""
     out: dict[str, Any] = {}
-    for name, param in inspect.signature(constructor).parameters.items():
-        if name in _SUPPLIED or param.kind is not inspect.Parameter.KEYWORD_ONLY or not s.has(name):
+    options = {
+        name: param
+        for name, param in inspect.signature(constructor).parameters.items()
+        if name not in _SUPPLIED and param.kind is inspect.Parameter.KEYWORD_ONLY
+    }
+    for name, param in options.items():
+        if not s.has(name):
             continue
         if isinstance(param.default, int) and not isinstance(param.default, float | bool):
             out[name] = s.integer(name)
         else:
             out[name] = s.number(name)
-    s.finish()
+    s.finish(allowed=options)
     return out
 
 
@@ -157,7 +163,7 @@ def _dataclass(s: Section, cls: type) -> Any:
             values[f.name] = s.integer(f.name)
         else:
             values[f.name] = s.number(f.name)
-    s.finish()
+    s.finish(allowed=[f.name for f in dataclasses.fields(cls)])
     try:
         return cls(**values)
     except ConfigError as exc:
