@@ -16,7 +16,14 @@ from plumetrace.errors import ConfigError
 
 Handler = Callable[[argparse.Namespace], int]
 #: Files that mark a directory as holding a run.
-RUN_FILES = (Path("log.parquet"), Path("summary.json"), Path("trajectory.png"), Path("stream.jsonl"))
+RUN_FILES = (
+    Path("log.parquet"),
+    Path("summary.json"),
+    Path("trajectory.png"),
+    Path("stream.jsonl"),
+    Path("mission.toml"),
+    Path("report.html"),
+)
 
 
 def _backseat(args: argparse.Namespace) -> int:
@@ -169,6 +176,38 @@ def _compare_paper(args: argparse.Namespace) -> int:
     return 0
 
 
+def _montecarlo(args: argparse.Namespace) -> int:
+    from plumetrace.montecarlo import DaskBackend, LocalBackend, load_experiment, run_experiment
+
+    experiment = load_experiment(args.experiment)  # everything is checked before anything runs
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers", args.workers, "must be a whole number >= 1")
+    out = Path(args.out or f"runs/{experiment.name}")
+    backend = DaskBackend.connect(args.dask, args.workers) if args.dask else LocalBackend(args.workers)
+    try:
+        report = run_experiment(experiment, out, backend=backend, force=args.force, retry_errors=args.retry_errors)
+    except KeyboardInterrupt:
+        print(
+            f"plumetrace montecarlo: interrupted; the finished missions are kept in {out} "
+            "(run the same command again to go on)",
+            file=sys.stderr,
+        )
+        return 130
+    finally:
+        backend.close()
+    for warning in report.warnings:
+        print(f"plumetrace montecarlo: warning: {warning}", file=sys.stderr)
+    c = report.counts
+    print(
+        f"{experiment.name}: {report.finished} of {report.missions} missions in {report.results} "
+        f"({report.skipped} already there, {c.finished} run now on {backend.name}; {report.errors} errors"
+        + (f", {c.worker_deaths} worker deaths" if c.worker_deaths else "")
+        + ")"
+    )
+    print(f"  summary {report.summary}; figures {', '.join(str(f) for f in report.figures) or '-'}")
+    return 1 if report.finished and report.errors == report.finished else 0
+
+
 def prepare_out_dir(path: str, force: bool) -> Path:
     """Create the output directory; refuse (exit 2) to overwrite an earlier run without ``--force``."""
     out = Path(path)
@@ -178,6 +217,8 @@ def prepare_out_dir(path: str, force: bool) -> Path:
     if earlier and not force:
         raise ConfigError("--out", path, f"holds an earlier run ({', '.join(earlier)}); use --force to replace it")
     out.mkdir(parents=True, exist_ok=True)
+    for name in earlier:  # --force: nothing of the earlier run may be mistaken for part of the new one
+        (out / name).unlink()
     return out
 
 
@@ -304,6 +345,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.add_argument("--markdown", action="store_true", help="print a Markdown table")
     p.set_defaults(handler=_compare_paper)
+
+    p = sub.add_parser(
+        "montecarlo",
+        help="run a Monte Carlo experiment: scenarios x planner parameters x seeds",
+        description="Run every mission of an experiment file (docs/montecarlo.md) on local processes or a Dask "
+        "cluster; write DIR/results.parquet as missions finish, then DIR/summary.md and figures. Run it again "
+        "with the same --out to go on after an interruption: finished missions are skipped.",
+    )
+    p.add_argument("experiment", metavar="EXPERIMENT.toml", help="experiment file")
+    p.add_argument("--out", metavar="DIR", help="output directory (default: runs/NAME)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="local worker processes (default: all cores); with --dask, how many missions run at once",
+    )
+    p.add_argument("--dask", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS (needs plumetrace[dask])")
+    p.add_argument("--force", action="store_true", help="replace a different experiment held in DIR")
+    p.add_argument("--retry-errors", action="store_true", help="run missions recorded as error again")
+    p.set_defaults(handler=_montecarlo)
     return parser
 
 

@@ -1,0 +1,252 @@
+"""Running missions on an executor: local processes or a Dask cluster, through one code path.
+
+Both backends hand out a :class:`concurrent.futures.Executor` (a ``ProcessPoolExecutor`` with a forkserver or
+spawn context; Dask's ``Client.get_executor()``). :func:`run_tasks` keeps a bounded number of missions in
+flight, hands every finished row to a callback at once (so it can be journalled), and deals with failures:
+
+- a mission that raises inside the worker function becomes an ``error`` row (the experiment goes on);
+- a worker that dies (``BrokenProcessPool`` locally, ``KilledWorker`` on Dask after Dask's own retries) cannot
+  say which mission killed it, so every mission then in flight is put in quarantine and run again ALONE (one
+  at a time, nothing else in flight). A mission that dies again alone is recorded as ``error``; the innocent
+  ones finish normally. A broken local pool is replaced by a new one.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import importlib
+import multiprocessing
+import os
+import signal
+from collections import deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from plumetrace.errors import ConfigError
+from plumetrace.montecarlo.worker import MissionTask, error_row, run_mission
+
+Row = dict[str, Any]
+MissionFn = Callable[[MissionTask], Row]
+#: Missions kept in flight per worker slot (keeps every worker busy while results come back).
+IN_FLIGHT_PER_SLOT = 2
+
+
+class Backend(Protocol):
+    """Where missions run: an executor, how many missions to keep in flight, what a dead worker raises."""
+
+    name: str
+
+    def executor(self) -> cf.Executor:
+        """The current executor (a new one after :meth:`renew`)."""
+        ...
+
+    def renew(self) -> None:
+        """Replace a broken executor."""
+        ...
+
+    def slots(self) -> int:
+        """How many missions can run at once."""
+        ...
+
+    def death_errors(self) -> tuple[type[BaseException], ...]:
+        """Exceptions a future raises when its worker died."""
+        ...
+
+    def close(self) -> None: ...
+
+
+def default_workers() -> int:
+    """All cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _ignore_sigint() -> None:
+    """Worker initialiser: Ctrl-C is the parent's to handle (it cancels the run; no traceback per worker)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class LocalBackend:
+    """Local worker processes (``ProcessPoolExecutor``; forkserver where available, else spawn)."""
+
+    name = "local processes"
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.workers = default_workers() if workers is None else workers
+        if self.workers < 1:
+            raise ConfigError("--workers", workers, "must be a whole number >= 1")
+        methods = multiprocessing.get_all_start_methods()
+        self._context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        if self._context.get_start_method() == "forkserver":
+            # workers fork from a server that has already imported the simulator (fast start, no re-import)
+            self._context.set_forkserver_preload(["plumetrace.montecarlo.worker"])
+        self._executor: cf.ProcessPoolExecutor | None = None
+
+    def executor(self) -> cf.Executor:
+        if self._executor is None:
+            self._executor = cf.ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=self._context, initializer=_ignore_sigint
+            )
+        return self._executor
+
+    def renew(self) -> None:
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+        self._executor = None
+
+    def slots(self) -> int:
+        return self.workers
+
+    def death_errors(self) -> tuple[type[BaseException], ...]:
+        return (cf.BrokenExecutor,)
+
+    def close(self) -> None:
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
+
+
+class DaskBackend:
+    """An existing Dask cluster through ``distributed.Client`` (the optional extra ``plumetrace[dask]``).
+
+    Every worker needs plumetrace installed. ``slots`` is the cluster's total thread count when the run
+    starts (or ``max_in_flight`` when given, or 1 for a cluster without workers yet).
+    """
+
+    name = "Dask"
+
+    def __init__(self, client: Any, max_in_flight: int | None = None, own_client: bool = False) -> None:
+        self.client = client
+        self._own_client = own_client
+        self._max = max_in_flight
+        self._executor = client.get_executor(pure=False)
+        self.name = f"Dask cluster at {getattr(getattr(client, 'scheduler', None), 'address', '?')}"
+
+    @classmethod
+    def connect(cls, address: str, max_in_flight: int | None = None, timeout_s: float = 15.0) -> DaskBackend:
+        """Connect to the scheduler at ``address``; refuse (ConfigError on ``--dask``) when that is impossible."""
+        try:
+            distributed = importlib.import_module("distributed")
+        except ImportError:
+            raise ConfigError("--dask", address, "needs the optional extra: pip install 'plumetrace[dask]'") from None
+        try:
+            client = distributed.Client(address, timeout=timeout_s)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ConfigError("--dask", address, f"cannot connect to a Dask scheduler there ({exc})") from None
+        return cls(client, max_in_flight, own_client=True)
+
+    def executor(self) -> cf.Executor:
+        executor: cf.Executor = self._executor
+        return executor
+
+    def renew(self) -> None:
+        """Nothing to do: Dask replaces dead workers itself."""
+
+    def slots(self) -> int:
+        if self._max is not None:
+            return self._max
+        return max(1, sum(self.client.nthreads().values()))
+
+    def death_errors(self) -> tuple[type[BaseException], ...]:
+        distributed = importlib.import_module("distributed")
+        return (distributed.KilledWorker, cf.BrokenExecutor)
+
+    def close(self) -> None:
+        if self._own_client:
+            self.client.close()
+
+
+@dataclass
+class RunCounts:
+    """What :func:`run_tasks` did."""
+
+    submitted: int = 0
+    finished: int = 0
+    errors: int = 0
+    worker_deaths: int = 0
+    died_twice: int = 0
+
+
+def run_tasks(
+    tasks: Iterable[MissionTask],
+    backend: Backend,
+    on_rows: Callable[[list[Row]], None],
+    mission_fn: MissionFn = run_mission,
+) -> RunCounts:
+    """Run ``tasks`` on ``backend``; ``on_rows`` receives every batch of finished rows as soon as it is done.
+
+    The order in which rows arrive depends on the workers; the rows themselves do not. A ``KeyboardInterrupt``
+    propagates at once (finished rows have already gone to ``on_rows``; the caller closes the backend).
+    """
+    pending = deque(tasks)
+    quarantine: deque[MissionTask] = deque()
+    alone: str | None = None  # mission_id of the quarantined mission running alone
+    in_flight: dict[cf.Future[Row], MissionTask] = {}
+    counts = RunCounts()
+    capacity = max(1, backend.slots() * IN_FLIGHT_PER_SLOT)
+    deaths = backend.death_errors()
+    broken = False
+
+    def died(task: MissionTask, exc: BaseException, rows: list[Row]) -> None:
+        nonlocal alone
+        counts.worker_deaths += 1
+        if task.mission_id == alone:
+            alone = None
+            counts.died_twice += 1
+            text = f"worker process died twice while running this mission, the second time alone ({type(exc).__name__}"
+            rows.append(error_row(task, f"{text}: {exc})" if str(exc) else f"{text})"))
+        else:
+            quarantine.append(task)
+
+    while pending or quarantine or in_flight:
+        rows: list[Row] = []
+        if broken:
+            # A broken pool may never resolve the futures it still holds: every mission in flight is a suspect.
+            for task in in_flight.values():
+                died(task, cf.BrokenExecutor("the worker pool broke while this mission was in flight"), rows)
+            in_flight.clear()
+            backend.renew()
+            broken = False
+        executor = backend.executor()
+        try:
+            if quarantine:
+                if not in_flight:
+                    task = quarantine[0]
+                    future = executor.submit(mission_fn, task)
+                    in_flight[future] = quarantine.popleft()
+                    alone = task.mission_id
+            else:
+                while pending and len(in_flight) < capacity:
+                    future = executor.submit(mission_fn, pending[0])
+                    in_flight[future] = pending.popleft()
+                    counts.submitted += 1
+        except cf.BrokenExecutor:  # it broke before one of its futures could say so; the task stays queued
+            broken = True
+        if in_flight and not broken:
+            done, _ = cf.wait(list(in_flight), return_when=cf.FIRST_COMPLETED)
+            for future in done:
+                task = in_flight.pop(future)
+                try:
+                    row = future.result()
+                except deaths as exc:
+                    broken = broken or isinstance(exc, cf.BrokenExecutor)
+                    died(task, exc, rows)
+                    continue
+                except Exception as exc:
+                    row = error_row(task, f"{type(exc).__name__}: {exc}", _remote_traceback(exc))
+                if task.mission_id == alone:
+                    alone = None
+                rows.append(row)
+        if rows:
+            counts.finished += len(rows)
+            counts.errors += sum(1 for r in rows if r.get("status") != "ok")
+            on_rows(rows)
+    return counts
+
+
+def _remote_traceback(exc: BaseException) -> str | None:
+    cause = exc.__cause__
+    return str(cause) if cause is not None else None

@@ -1,0 +1,368 @@
+"""Experiment file v1 (TOML): scenarios x planner-parameter points x seeds, and the missions they make.
+
+``[experiment]``
+    ``name`` (required); ``seeds`` missions per experiment point (required, >= 1); ``first_seed`` (default 0:
+    seeds ``first_seed .. first_seed + seeds - 1``); ``scenarios`` presets or scenario files, relative to the
+    experiment file (default ``["MSN008r1"]``); ``success_radius_m`` a declaration within this distance of the
+    true source is correct (default 20 m); ``design`` ``"grid"`` (the cartesian product of the ``[grid]`` lists,
+    default) or ``"one-at-a-time"`` (each list swept alone, the other keys at the scenario's own values);
+    ``common_worlds`` (default true: every experiment point flies the same randomised worlds, see
+    :mod:`plumetrace.montecarlo.draws`).
+``[randomize]``
+    ``source_jitter_m``, ``start_jitter_m`` [m], ``flow_direction_jitter_deg`` [deg], ``flow_speed_range``
+    [m/s, m/s], ``meander_range`` [m/s, m/s] (see :class:`Randomize`).
+``[grid]``
+    any ``[planner]`` key -> a list of values, each checked against
+    :data:`~plumetrace.planner.params.PARAMETER_SPECS`; every resulting parameter set is built as
+    :class:`~plumetrace.planner.params.PlannerParams` for every scenario (so ``d_leaf_m > turning_radius_m``
+    holds everywhere) before anything runs.
+
+Everything is checked when the file is read; a bad file raises :class:`~plumetrace.errors.ConfigError` naming
+the key, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from plumetrace.config import Section, load_toml
+from plumetrace.errors import ConfigError
+from plumetrace.planner.params import PARAMETER_SPECS, PlannerParams
+from plumetrace.scenario import DEFAULT_SCENARIO, SCENARIO_DIR, Scenario, load_scenario, preset_names
+
+#: Identifies the experiment-file format and the derivation of mission seeds; part of every fingerprint.
+FORMAT = "plumetrace-experiment/1"
+DESIGNS = ("grid", "one-at-a-time")
+#: The largest number of missions one experiment may define (a typo guard: 10 million).
+MAX_MISSIONS = 10_000_000
+
+Value = float | int
+
+
+@dataclass(frozen=True)
+class Randomize:
+    """How each mission's world is varied around its scenario; every draw comes from the mission's own seed.
+
+    Attributes:
+        source_jitter_m: the true source is moved to a point drawn uniformly over the disc of this radius about
+            the scenario's source, m (0: not moved). Redrawn until it lies in the simulated domain.
+        start_jitter_m: the mission's start (where Move-To-Field takes the vehicle) is drawn uniformly over the
+            disc of this radius about the scenario's start, m. Redrawn until it lies inside the OpArea.
+        flow_direction_jitter_deg: the mean flow direction is the scenario's plus a uniform draw from
+            [-j, +j], deg.
+        flow_speed_range: the mean flow speed is drawn uniformly from [lo, hi], m/s (None: the scenario's).
+        meander_range: the meander strength (``MeanderingFlow``'s ``meander``, the standard deviation of the
+            boundary noise per component) is drawn uniformly from [lo, hi], m/s (None: the scenario's).
+    """
+
+    source_jitter_m: float = 0.0
+    start_jitter_m: float = 0.0
+    flow_direction_jitter_deg: float = 0.0
+    flow_speed_range: tuple[float, float] | None = None
+    meander_range: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Point:
+    """One experiment point's planner settings: a value for every grid key, in the grid's key order.
+
+    ``label`` names it for people: ``"lambda_s=4.5, beta_deg=10"`` (grid), ``"lambda_s=4.5"`` or
+    ``"baseline"`` (one-at-a-time), ``"scenario parameters"`` when there is no grid.
+    """
+
+    values: tuple[tuple[str, Value], ...]
+    label: str
+    varied: str | None = None
+    """The key this point varies from the baseline (one-at-a-time design), else None."""
+
+    def as_dict(self) -> dict[str, Value]:
+        return dict(self.values)
+
+    def canonical(self) -> str:
+        """The point as canonical JSON (sorted keys): the same settings always give the same string."""
+        return json.dumps(dict(sorted(self.values)), sort_keys=True, separators=(",", ":"))
+
+
+@dataclass(frozen=True)
+class MissionKey:
+    """What identifies a mission: scenario, experiment point and seed."""
+
+    scenario: str
+    point: Point
+    seed: int
+
+    @property
+    def mission_id(self) -> str:
+        """A 16-hex-digit digest of (scenario, point, seed), stable across runs, machines and versions."""
+        text = json.dumps([self.scenario, json.loads(self.point.canonical()), self.seed], separators=(",", ":"))
+        return hashlib.blake2b(text.encode("utf-8"), digest_size=8).hexdigest()
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A validated experiment file."""
+
+    name: str
+    seeds: tuple[int, ...]
+    scenarios: tuple[Scenario, ...]
+    success_radius_m: float = 20.0
+    design: str = "grid"
+    common_worlds: bool = True
+    randomize: Randomize = field(default_factory=Randomize)
+    grid: dict[str, tuple[Value, ...]] = field(default_factory=dict)
+    source: str | None = None
+    """The experiment file's path, when read from a file."""
+    text: str = ""
+    """The experiment file as written."""
+
+    @property
+    def grid_keys(self) -> tuple[str, ...]:
+        return tuple(self.grid)
+
+    def scenario(self, name: str) -> Scenario:
+        for s in self.scenarios:
+            if s.name == name:
+                return s
+        raise KeyError(name)
+
+    def points(self, scenario: Scenario) -> list[Point]:
+        """The experiment points of ``scenario``, in the file's order (duplicates removed)."""
+        keys = self.grid_keys
+        if not keys:
+            return [Point((), "scenario parameters")]
+        if self.design == "grid":
+            return [
+                Point(
+                    tuple(zip(keys, combo, strict=True)),
+                    ", ".join(f"{k}={v:g}" for k, v in zip(keys, combo, strict=True)),
+                )
+                for combo in itertools.product(*(self.grid[k] for k in keys))
+            ]
+        baseline = {k: getattr(scenario.mission.params, k) for k in keys}
+        points = [Point(tuple(baseline.items()), "baseline")]
+        seen = {points[0].values}
+        for k in keys:
+            for v in self.grid[k]:
+                values = tuple({**baseline, k: v}.items())
+                if values not in seen:
+                    seen.add(values)
+                    points.append(Point(values, f"{k}={v:g}", varied=k))
+        return points
+
+    def missions(self) -> list[MissionKey]:
+        """Every mission, in result order: scenario by scenario, point by point, seed by seed."""
+        return [MissionKey(s.name, p, seed) for s in self.scenarios for p in self.points(s) for seed in self.seeds]
+
+    def run_order(self) -> Iterator[MissionKey]:
+        """Every mission in the order it is submitted: seed-major, so an interrupted run has seeds of every point."""
+        per_point = [(s.name, p) for s in self.scenarios for p in self.points(s)]
+        for seed in self.seeds:
+            for name, p in per_point:
+                yield MissionKey(name, p, seed)
+
+    def fingerprint(self) -> str:
+        """SHA-256 of everything that determines a single mission's result row.
+
+        Included: the format, each scenario's name and file text, ``[randomize]``, ``success_radius_m``,
+        ``common_worlds`` and the grid's key names. Not included: ``name``, ``seeds``, ``first_seed``, ``design``
+        and the grid's values, which only say WHICH missions exist, so an experiment can be extended (more seeds,
+        more values) in the same output directory.
+        """
+        doc = {
+            "format": FORMAT,
+            "scenarios": sorted([s.name, s.text] for s in self.scenarios),
+            "randomize": dataclasses.asdict(self.randomize),
+            "success_radius_m": self.success_radius_m,
+            "common_worlds": self.common_worlds,
+            "grid_keys": sorted(self.grid_keys),
+        }
+        return hashlib.sha256(json.dumps(doc, sort_keys=True).encode("utf-8")).hexdigest()
+
+    def description(self) -> dict[str, Any]:
+        """A JSON-able description (kept in the output directory's ``experiment.json``)."""
+        return {
+            "name": self.name,
+            "seeds": [self.seeds[0], self.seeds[-1]] if self.seeds else [],
+            "scenarios": [s.name for s in self.scenarios],
+            "success_radius_m": self.success_radius_m,
+            "design": self.design,
+            "common_worlds": self.common_worlds,
+            "randomize": dataclasses.asdict(self.randomize),
+            "grid": {k: list(v) for k, v in self.grid.items()},
+            "missions": len(self.missions()),
+        }
+
+
+def load_experiment(path: str | Path) -> Experiment:
+    """Read and validate an experiment file; scenario files are looked up relative to it."""
+    p = Path(path)
+    doc = load_toml(p)
+    return experiment_from_dict(doc, source=str(p), base_dir=p.parent, text=p.read_text(encoding="utf-8"))
+
+
+def experiment_from_dict(
+    doc: dict[str, Any], source: str | None = None, base_dir: Path | None = None, text: str = ""
+) -> Experiment:
+    """Build an :class:`Experiment` from a parsed experiment file; raises :class:`ConfigError` on any bad key."""
+    root = Section(doc, "", source)
+    e = root.section("experiment", required=True)
+    name = e.string("name")
+    if not name.strip():
+        raise ConfigError("experiment.name", name, "must not be empty", source)
+    n_seeds = e.integer("seeds", lo=1, hi=MAX_MISSIONS)
+    first_seed = e.integer("first_seed", 0, lo=0, hi=2**62)
+    scenarios = _scenarios(e, base_dir or Path("."))
+    success_radius_m = e.number("success_radius_m", 20.0, lo=0.0, lo_open=True, hi=1e5, unit="m")
+    design = e.string("design", "grid", choices=DESIGNS)
+    common_worlds = e.boolean("common_worlds", True)
+    e.finish()
+    randomize = _randomize(root.section("randomize"), scenarios)
+    grid = _grid(root.section("grid"))
+    root.finish()
+    experiment = Experiment(
+        name=name,
+        seeds=tuple(range(first_seed, first_seed + n_seeds)),
+        scenarios=tuple(scenarios),
+        success_radius_m=success_radius_m,
+        design=design,
+        common_worlds=common_worlds,
+        randomize=randomize,
+        grid=grid,
+        source=source,
+        text=text,
+    )
+    n_points = sum(len(experiment.points(s)) for s in scenarios)
+    if n_points * n_seeds > MAX_MISSIONS:
+        raise ConfigError(
+            "experiment.seeds",
+            n_seeds,
+            f"{n_points} experiment points x {n_seeds} seeds is more than {MAX_MISSIONS} missions",
+            source,
+        )
+    for scenario in scenarios:
+        for point in experiment.points(scenario):
+            check_point(scenario, point, source)
+    return experiment
+
+
+def planner_params(scenario: Scenario, point: Point) -> PlannerParams:
+    """The scenario's planner parameters with the point's values in their place."""
+    changes: dict[str, Any] = point.as_dict()
+    return dataclasses.replace(scenario.mission.params, **changes)
+
+
+def check_point(scenario: Scenario, point: Point, source: str | None = None) -> None:
+    """Refuse a point whose parameter set the planner would refuse (e.g. ``d_leaf_m <= turning_radius_m``)."""
+    try:
+        planner_params(scenario, point)
+    except ConfigError as exc:
+        name = exc.key.removeprefix("planner.")
+        if name in point.as_dict():
+            raise ConfigError(
+                f"grid.{name}",
+                exc.value,
+                f"{exc.allowed} (at the experiment point {point.label} of scenario {scenario.name})",
+                source,
+            ) from None
+        raise ConfigError(
+            "grid",
+            point.label,
+            f"gives planner.{name} = {exc.value!r}, which {exc.allowed} (scenario {scenario.name})",
+            source,
+        ) from None
+
+
+def _scenarios(e: Section, base_dir: Path) -> list[Scenario]:
+    entries = e.raw("scenarios", [DEFAULT_SCENARIO])
+    key = "experiment.scenarios"
+    if not isinstance(entries, list) or not entries:
+        raise ConfigError(key, entries, "must be a non-empty list of preset names or scenario files", e.source)
+    scenarios: list[Scenario] = []
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, str) or not entry:
+            raise ConfigError(f"{key}[{i}]", entry, "must be a preset name or a scenario file (a string)", e.source)
+        path = (base_dir / entry) if not Path(entry).is_absolute() else Path(entry)
+        if not path.is_file():
+            if (SCENARIO_DIR / f"{entry}.toml").is_file():
+                path = SCENARIO_DIR / f"{entry}.toml"
+            else:
+                raise ConfigError(
+                    f"{key}[{i}]",
+                    entry,
+                    f"no such file (relative to {base_dir}) and not a preset (presets: {', '.join(preset_names())})",
+                    e.source,
+                )
+        scenario = load_scenario(path)
+        if any(s.name == scenario.name for s in scenarios):
+            raise ConfigError(
+                f"{key}[{i}]",
+                entry,
+                f"another scenario of this experiment is also named {scenario.name!r}; scenario names identify "
+                "missions, so they must differ ([scenario] name)",
+                e.source,
+            )
+        scenarios.append(scenario)
+    return scenarios
+
+
+def _range(s: Section, key: str, lo: float, hi: float, unit: str) -> tuple[float, float] | None:
+    if not s.has(key):
+        return None
+    a, b = s.point(key)
+    for v in (a, b):
+        if not (lo <= v <= hi):
+            raise ConfigError(f"{s.path}.{key}", [a, b], f"both ends must lie in [{lo:g}, {hi:g}] {unit}", s.source)
+    if a > b:
+        raise ConfigError(f"{s.path}.{key}", [a, b], "must be [low, high] with low <= high", s.source)
+    return a, b
+
+
+def _randomize(s: Section, scenarios: list[Scenario]) -> Randomize:
+    r = Randomize(
+        source_jitter_m=s.number("source_jitter_m", 0.0, lo=0.0, hi=1e4, unit="m"),
+        start_jitter_m=s.number("start_jitter_m", 0.0, lo=0.0, hi=1e4, unit="m"),
+        flow_direction_jitter_deg=s.number("flow_direction_jitter_deg", 0.0, lo=0.0, hi=180.0, unit="deg"),
+        flow_speed_range=_range(s, "flow_speed_range", 0.0, 5.0, "m/s"),
+        meander_range=_range(s, "meander_range", 0.0, 5.0, "m/s"),
+    )
+    s.finish()
+    if r.meander_range is not None:
+        for scenario in scenarios:
+            if scenario.world.flow_kind != "meander":
+                raise ConfigError(
+                    "randomize.meander_range",
+                    list(r.meander_range),
+                    f"needs a meandering flow, but scenario {scenario.name} has world.flow.kind = "
+                    f"{scenario.world.flow_kind!r}",
+                    s.source,
+                )
+    return r
+
+
+def _grid(s: Section) -> dict[str, tuple[Value, ...]]:
+    grid: dict[str, tuple[Value, ...]] = {}
+    for key in list(s.table):
+        values = s.raw(key)
+        if key not in PARAMETER_SPECS:
+            raise ConfigError(
+                f"grid.{key}", values, f"unknown key; allowed keys: {', '.join(PARAMETER_SPECS)}", s.source
+            )
+        spec = PARAMETER_SPECS[key]
+        if not isinstance(values, list) or not values:
+            raise ConfigError(
+                f"grid.{key}", values, "must be a non-empty list of values, e.g. [4.5, 8.5, 12.5]", s.source
+            )
+        checked = tuple(spec.check(f"grid.{key}[{i}]", v, s.source) for i, v in enumerate(values))
+        for i, v in enumerate(checked):
+            if v in checked[:i]:
+                raise ConfigError(f"grid.{key}[{i}]", values[i], "repeats an earlier value of this list", s.source)
+        grid[key] = checked
+    s.finish()
+    return grid

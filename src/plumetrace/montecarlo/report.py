@@ -1,0 +1,300 @@
+"""``summary.md`` and the figures of an experiment, from its result rows.
+
+Figures (PNG, in the output directory):
+
+``montecarlo-outcomes.png``
+    per experiment point, the declaration, correct-declaration and false-declaration rates with their 95 %
+    Wilson intervals.
+``montecarlo-<key>.png``
+    for every swept grid key (two or more values): the three rates with interval bars, and the medians of
+    T_F, T_T, T_D and T_total with their interquartile bands, over the key's values. One-at-a-time design: the
+    baseline and the points that vary this key; grid design: every point, pooled over the other keys.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from matplotlib.figure import Figure
+
+from plumetrace import __version__
+from plumetrace.montecarlo.experiment import Experiment, Point
+from plumetrace.montecarlo.stats import METRICS, PointSummary, Rate, Spread, paired_against, spread, summarize_rows
+from plumetrace.montecarlo.store import atomic_write
+
+RATE_STYLE = {"declared": ("#1f77b4", "o"), "correct": ("#2ca02c", "s"), "false": ("#d62728", "^")}
+TIME_STYLE = {"T_total": "#000000", "T_D": "#9467bd", "T_T": "#d62728", "T_F": "#1f77b4"}
+
+
+def _point_key(scenario: str, values: dict[str, Any]) -> tuple[str, str]:
+    return scenario, json.dumps(dict(sorted(values.items())), sort_keys=True, separators=(",", ":"))
+
+
+def group_rows(experiment: Experiment, rows: list[dict[str, Any]]) -> list[tuple[str, Point, list[dict[str, Any]]]]:
+    """The rows of each experiment point, in experiment order: (scenario name, point, rows)."""
+    keys = experiment.grid_keys
+    by_point: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        by_point.setdefault(_point_key(r["scenario"], {k: r[k] for k in keys}), []).append(r)
+    out = []
+    for s in experiment.scenarios:
+        for p in experiment.points(s):
+            out.append((s.name, p, by_point.get(_point_key(s.name, p.as_dict()), [])))
+    return out
+
+
+def summarize(experiment: Experiment, rows: list[dict[str, Any]]) -> list[PointSummary]:
+    """One :class:`PointSummary` per experiment point; paired comparisons against the baseline when the design
+    is one-at-a-time and the points share their worlds."""
+    groups = group_rows(experiment, rows)
+    summaries = []
+    baseline_rows: dict[str, list[dict[str, Any]]] = {
+        name: prows for name, p, prows in groups if p.label == "baseline" and experiment.design == "one-at-a-time"
+    }
+    for name, p, prows in groups:
+        s = summarize_rows(name, p.label, p.as_dict(), p.varied, prows)
+        if experiment.common_worlds and name in baseline_rows and p.label != "baseline":
+            s.paired = paired_against(baseline_rows[name], prows)
+        summaries.append(s)
+    return summaries
+
+
+# -- summary.md ----------------------------------------------------------------------------------------------------
+def _pct(rate: Rate) -> str:
+    if not rate.n:
+        return "-"
+    lo, hi = rate.ci
+    return f"{100 * rate.p:.0f}% ({100 * lo:.0f}-{100 * hi:.0f})"
+
+
+def _spread(s: Spread, digits: int = 0, scale: float = 1.0, unit: str = "") -> str:
+    if not s.count:
+        return "-"
+    return f"{scale * s.median:.{digits}f}{unit} [{scale * s.q1:.{digits}f}, {scale * s.q3:.{digits}f}] ({s.count})"
+
+
+def _paired(s: PointSummary) -> str:
+    if s.paired is None or not s.paired["pairs"]:
+        return "-"
+    d = s.paired
+    return f"{100 * d['diff']:+.0f} pp ({d['b']}+/{d['c']}-), p = {d['p']:.2g}"
+
+
+def _table(header: Sequence[str], rows: list[list[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return lines
+
+
+def summary_markdown(
+    experiment: Experiment, rows: list[dict[str, Any]], summaries: list[PointSummary], figures: list[Path]
+) -> str:
+    """The text of ``summary.md``."""
+    e = experiment
+    r = e.randomize
+    n_total = len(e.missions())
+    errors = sum(1 for row in rows if row.get("status") != "ok")
+    many = len(e.scenarios) > 1
+    lines = [
+        f"# Monte Carlo experiment: {e.name}",
+        "",
+        f"{len(rows)} of {n_total} missions finished ({errors} errors): "
+        f"scenarios {', '.join(s.name for s in e.scenarios)}; "
+        f"{sum(len(e.points(s)) for s in e.scenarios)} experiment points ({e.design} design"
+        + (f" over {', '.join(e.grid_keys)}" if e.grid_keys else "")
+        + f") x {len(e.seeds)} seeds ({e.seeds[0]}-{e.seeds[-1]})"
+        + ("; every point flies the same randomised worlds (common random numbers)" if e.common_worlds else "")
+        + ".",
+        "",
+        f"Randomisation: source within {r.source_jitter_m:g} m, start within {r.start_jitter_m:g} m, flow direction "
+        f"+-{r.flow_direction_jitter_deg:g} deg, flow speed "
+        + (f"{r.flow_speed_range[0]:g}-{r.flow_speed_range[1]:g} m/s" if r.flow_speed_range else "as the scenario")
+        + ", meander "
+        + (f"{r.meander_range[0]:g}-{r.meander_range[1]:g} m/s" if r.meander_range else "as the scenario")
+        + f". A declaration is correct within {e.success_radius_m:g} m of the true source.",
+        "",
+        f"Generated by plumetrace {__version__} from `{Path(e.source).name if e.source else '(in memory)'}` "
+        f"(fingerprint `{e.fingerprint()[:12]}`).",
+        "",
+        "## Outcomes",
+        "",
+        "Rates over the missions that ran, with 95% Wilson score intervals. *declared*: the AMP declared a source; "
+        "*correct*: declared within the success radius of the true source; *false*: declared but not correct. "
+        "Error: distance of the declaration from the true source, median [quartiles] (count), m; down-flow: its "
+        "component along the mean flow (positive: down-flow of the source), m.",
+        "",
+    ]
+    paired = any(s.paired is not None for s in summaries)
+    header = [
+        *(["scenario"] if many else []),
+        "point",
+        "missions",
+        "errors",
+        "declared",
+        "correct",
+        "false",
+        "error, m",
+        "down-flow, m",
+    ]
+    header += ["correct vs baseline (paired)"] if paired else []
+    body = []
+    for s in summaries:
+        row = [*([s.scenario] if many else []), s.label, str(s.n), str(s.errors), _pct(s.declared), _pct(s.correct)]
+        row += [_pct(s.false), _spread(s.error_m, 1), _spread(s.along_m, 1)]
+        row += [_paired(s)] if paired else []
+        body.append(row)
+    lines += _table(header, body)
+    if paired:
+        lines += [
+            "",
+            "Paired: the change in the correct-declaration rate against the baseline on the same worlds (seeds), "
+            "in percentage points, with the discordant pairs (+ correct only here, - only at the baseline) and "
+            "the two-sided exact McNemar p-value.",
+        ]
+    lines += [
+        "",
+        "## Times (final search cycle), s",
+        "",
+        "Median [quartiles] (count) over the missions where the time is defined; T_D share = T_D / T_total per "
+        "mission.",
+        "",
+    ]
+    header = [*(["scenario"] if many else []), "point", "T_F", "T_T", "T_D", "T_total", "T_D share"]
+    body = [
+        [*([s.scenario] if many else []), s.label]
+        + [_spread(s.metrics[m]) for m in ("T_F", "T_T", "T_D", "T_total")]
+        + [_spread(s.td_share, 0, 100.0, "%")]
+        for s in summaries
+    ]
+    lines += _table(header, body)
+    lines += ["", "## Distances (final search cycle), m", "", "Median [quartiles] (count).", ""]
+    header = [*(["scenario"] if many else []), "point", "D0", "D1", "D2", "D3"]
+    body = [
+        [*([s.scenario] if many else []), s.label] + [_spread(s.metrics[m]) for m in ("D0", "D1", "D2", "D3")]
+        for s in summaries
+    ]
+    lines += _table(header, body)
+    if figures:
+        lines += ["", "## Figures", ""]
+        lines += [f"![{f.stem}]({f.name})" for f in figures]
+    failed = [r for r in rows if r.get("status") != "ok"]
+    if failed:
+        counts: dict[str, int] = {}
+        for failure in failed:
+            first = str(failure.get("error_text") or "?").splitlines()[0][:200]
+            counts[first] = counts.get(first, 0) + 1
+        lines += ["", "## Errors", ""]
+        lines += [f"- {n} x `{text}`" for text, n in sorted(counts.items(), key=lambda kv: -kv[1])[:20]]
+    if len(rows) < n_total:
+        lines += ["", f"**Incomplete**: {n_total - len(rows)} missions have not run yet; run the same command again."]
+    return "\n".join(lines) + "\n"
+
+
+# -- figures ---------------------------------------------------------------------------------------------------------
+def _errorbar(
+    ax: Any, xs: list[float], rates: list[Rate], colour: str, marker: str, label: str, horizontal: bool
+) -> None:
+    ps = [100 * r.p for r in rates]
+    lo = [max(0.0, 100 * (r.p - r.ci[0])) if r.n else 0.0 for r in rates]
+    hi = [max(0.0, 100 * (r.ci[1] - r.p)) if r.n else 0.0 for r in rates]
+    if horizontal:
+        ax.errorbar(ps, xs, xerr=[lo, hi], fmt=marker, color=colour, label=label, capsize=3, ms=5)
+    else:
+        ax.errorbar(xs, ps, yerr=[lo, hi], fmt=marker + "-", color=colour, label=label, capsize=3, ms=5)
+
+
+def outcomes_figure(experiment: Experiment, summaries: list[PointSummary], out: Path) -> Path:
+    """Declaration, correct and false rates (95% Wilson intervals) per experiment point."""
+    many = len(experiment.scenarios) > 1
+    labels = [f"{s.scenario}: {s.label}" if many else s.label for s in summaries]
+    fig = Figure(figsize=(8.0, 1.6 + 0.38 * len(summaries)), layout="constrained")
+    ax = fig.subplots()
+    for j, (name, (colour, marker)) in enumerate(RATE_STYLE.items()):
+        ys = [i + (j - 1) * 0.22 for i in range(len(summaries))]
+        _errorbar(ax, ys, [getattr(s, name) for s in summaries], colour, marker, name, horizontal=True)
+    ax.set_yticks(range(len(summaries)), labels)
+    ax.invert_yaxis()
+    ax.set_xlim(-2, 102)
+    ax.set_xlabel("missions, % (95% Wilson interval)")
+    ax.grid(axis="x", alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.07), ncol=3, fontsize="small", frameon=False)
+    ax.set_title(f"{experiment.name}: outcomes (n = {max((s.n for s in summaries), default=0)} per point)")
+    fig.savefig(out, dpi=110)
+    return out
+
+
+def _curve(
+    experiment: Experiment, groups: list[tuple[str, Point, list[dict[str, Any]]]], scenario: str, key: str
+) -> dict[float, list[dict[str, Any]]]:
+    by_value: dict[float, list[dict[str, Any]]] = {}
+    for name, p, rows in groups:
+        if name != scenario:
+            continue
+        if experiment.design == "one-at-a-time" and p.label != "baseline" and p.varied != key:
+            continue
+        by_value.setdefault(float(p.as_dict()[key]), []).extend(rows)
+    return dict(sorted(by_value.items()))
+
+
+def parameter_figure(
+    experiment: Experiment, groups: list[tuple[str, Point, list[dict[str, Any]]]], key: str, out: Path
+) -> Path:
+    """Rates and times over the values of one grid key (see the module docstring)."""
+    scenarios = [s for s in experiment.scenarios]
+    fig = Figure(figsize=(11.0, 4.2 * len(scenarios)), layout="constrained")
+    axes = fig.subplots(len(scenarios), 2, squeeze=False)
+    pooled = experiment.design == "grid" and len(experiment.grid_keys) > 1
+    for row_axes, scenario in zip(axes, scenarios, strict=True):
+        curve = _curve(experiment, groups, scenario.name, key)
+        xs = list(curve)
+        ok = {x: [r for r in rows if r.get("status") == "ok"] for x, rows in curve.items()}
+        ax_rate, ax_time = row_axes
+        for name, (colour, marker) in RATE_STYLE.items():
+            column = {"declared": "declared", "correct": "correct", "false": "false_declaration"}[name]
+            rates = [Rate(sum(1 for r in ok[x] if r.get(column)), len(ok[x])) for x in xs]
+            _errorbar(ax_rate, xs, rates, colour, marker, name, horizontal=False)
+        ax_rate.set_ylim(-2, 102)
+        ax_rate.set_ylabel("missions, % (95% Wilson interval)")
+        for name, colour in TIME_STYLE.items():
+            spreads = [spread([r.get(name) for r in ok[x]]) for x in xs]
+            ax_time.plot(xs, [s.median for s in spreads], "o-", color=colour, label=f"{name} median", ms=4)
+            ax_time.fill_between(xs, [s.q1 for s in spreads], [s.q3 for s in spreads], color=colour, alpha=0.12)
+        ax_time.set_ylabel("final search cycle, s (median, quartile band)")
+        baseline = getattr(scenario.mission.params, key)
+        for ax in row_axes:
+            ax.set_xlabel(key)
+            ax.grid(alpha=0.3)
+            if experiment.design == "one-at-a-time":
+                ax.axvline(baseline, color="0.5", ls=":", lw=1)
+        for ax in row_axes:
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=4, fontsize="small", frameon=False)
+        n = min((len(v) for v in ok.values()), default=0)
+        title = f"{scenario.name}: {key}" + (" (pooled over the other grid keys)" if pooled else "") + f", n >= {n}"
+        ax_rate.set_title(title, fontsize="medium")
+        ax_time.set_title(title, fontsize="medium")
+    fig.savefig(out, dpi=110)
+    return out
+
+
+def write_report(out_dir: Path, experiment: Experiment, rows: list[dict[str, Any]]) -> tuple[Path, list[Path]]:
+    """Write ``summary.md`` and the figures; return their paths."""
+    summaries = summarize(experiment, rows)
+    groups = group_rows(experiment, rows)
+    figures: list[Path] = []
+    if rows:
+        figures.append(outcomes_figure(experiment, summaries, out_dir / "montecarlo-outcomes.png"))
+        for key in experiment.grid_keys:
+            if len(experiment.grid[key]) >= 2 or (
+                experiment.design == "one-at-a-time"
+                and any(p.varied == key for s in experiment.scenarios for p in experiment.points(s))
+            ):
+                figures.append(parameter_figure(experiment, groups, key, out_dir / f"montecarlo-{key}.png"))
+    path = out_dir / "summary.md"
+    atomic_write(path, summary_markdown(experiment, rows, summaries, figures).encode("utf-8"))
+    return path, figures
+
+
+__all__ = ["METRICS", "group_rows", "summarize", "summary_markdown", "write_report"]

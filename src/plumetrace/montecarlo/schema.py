@@ -1,0 +1,73 @@
+"""The results table: one row per mission. Column names, Arrow types, meanings and units.
+
+The grid columns (one per ``[grid]`` key, named after the key, typed as the parameter) come right after
+``point``; all other columns are always present. Empty (null) where a quantity is undefined (for example T_T
+without a declaration) or where the mission failed.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pyarrow as pa
+
+from plumetrace.planner.params import PARAMETER_SPECS
+
+#: Column -> (Arrow type, description). The grid columns are inserted after ``point``.
+COLUMNS: dict[str, tuple[pa.DataType, str]] = {
+    "scenario": (pa.string(), "the scenario's [scenario] name"),
+    "point": (pa.string(), "the experiment point's label (e.g. 'lambda_s=4.5' or 'baseline')"),
+    "seed": (pa.int64(), "the mission's seed within the experiment"),
+    "status": (pa.string(), "'ok' (the simulation ran to its end) or 'error' (it raised, blew up or its worker died)"),
+    "error_text": (pa.string(), "why the mission failed ('Type: message'); null when ok"),
+    "sim_status": (pa.string(), "how the simulation ended: rendezvous, duration, lost, blew_up; null on error"),
+    "declared": (pa.bool_(), "the AMP declared a source"),
+    "correct": (pa.bool_(), "declared within success_radius_m of the true source"),
+    "false_declaration": (pa.bool_(), "declared, but not within success_radius_m of the true source"),
+    "error_m": (pa.float64(), "distance from the declared to the true source [m]"),
+    "declared_north": (pa.float64(), "declared source, north [m]"),
+    "declared_east": (pa.float64(), "declared source, east [m]"),
+    "declared_t": (pa.float64(), "mission time of the declaration [s]"),
+    "T_F": (pa.float64(), "final search cycle: time to find the plume, t1 - t0 [s]"),
+    "T_T": (pa.float64(), "final search cycle: time to trace the plume to within 13 m of the declaration, t2 - t1 [s]"),
+    "T_D": (pa.float64(), "final search cycle: time to declare, t3 - t2 [s]"),
+    "T_total": (pa.float64(), "final search cycle: t3 - t0 [s]"),
+    "D0": (pa.float64(), "final search cycle: straight line from the first detection to the declaration [m]"),
+    "D1": (pa.float64(), "final search cycle: path length over [t1, t2] [m]"),
+    "D2": (pa.float64(), "final search cycle: path length over [t2, t3] [m]"),
+    "D3": (pa.float64(), "final search cycle: D1 + D2 [m]"),
+    "cycles": (pa.int64(), "number of search cycles (returns to Find-Plume after a detection start new ones)"),
+    "handback_reason": (pa.string(), "why the AMP handed the vehicle back to Mission A; null if it did not"),
+    "source_north": (pa.float64(), "true source of this mission (randomised), north [m]"),
+    "source_east": (pa.float64(), "true source of this mission (randomised), east [m]"),
+    "start_north": (pa.float64(), "start of Move-To-Field (randomised), north [m]"),
+    "start_east": (pa.float64(), "start of Move-To-Field (randomised), east [m]"),
+    "flow_direction_deg": (pa.float64(), "mean flow direction, toward [deg compass]"),
+    "flow_speed": (pa.float64(), "mean flow speed [m/s]"),
+    "meander": (pa.float64(), "meander strength of a MeanderingFlow [m/s]; null for a uniform flow"),
+    "world_seed": (pa.int64(), "seed of the simulated world: simulate(scenario, world_seed) flies it again"),
+    "sim_s": (pa.float64(), "simulated seconds"),
+    "wall_s": (pa.float64(), "wall-clock seconds of the simulation (the only column that differs between runs)"),
+    "mission_id": (pa.string(), "digest of (scenario, point, seed): the mission's identity"),
+    "traceback": (pa.string(), "the Python traceback of a mission that raised; null otherwise"),
+}
+
+
+def schema(grid_keys: tuple[str, ...]) -> pa.Schema:
+    """The Arrow schema of ``results.parquet`` for an experiment with these grid keys."""
+    fields = []
+    for name, (typ, _doc) in COLUMNS.items():
+        fields.append(pa.field(name, typ))
+        if name == "point":
+            for key in grid_keys:
+                fields.append(pa.field(key, pa.int64() if PARAMETER_SPECS[key].kind is int else pa.float64()))
+    return pa.schema(fields)
+
+
+def to_table(rows: list[dict[str, Any]], grid_keys: tuple[str, ...]) -> pa.Table:
+    """Rows (dicts) to a table with the results schema; missing keys become null."""
+    sch = schema(grid_keys)
+    return pa.Table.from_arrays(
+        [pa.array([row.get(f.name) for row in rows], type=f.type) for f in sch],
+        schema=sch,
+    )

@@ -1,0 +1,101 @@
+"""One mission, as a worker process runs it: a picklable task in, one result row (a dict) out.
+
+:func:`run_mission` never raises for a failing mission: an exception inside the simulation becomes an
+``error`` row with its text and traceback. The rows are plain JSON-able dicts (see
+:mod:`plumetrace.montecarlo.schema` for the columns).
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from dataclasses import dataclass
+from typing import Any
+
+from plumetrace.montecarlo.draws import Draws
+from plumetrace.montecarlo.experiment import MissionKey
+from plumetrace.scenario import Scenario
+from plumetrace.sim import SimResult, simulate
+
+#: Simulator endings that are not a result but a failure of the simulation itself.
+FAILED_SIM_STATUSES = ("blew_up",)
+
+
+@dataclass(frozen=True)
+class MissionTask:
+    """Everything a worker needs for one mission: the scenario with its point and draws applied."""
+
+    key: MissionKey
+    scenario: Scenario
+    draws: Draws
+    success_radius_m: float
+
+    @property
+    def mission_id(self) -> str:
+        return self.key.mission_id
+
+
+def base_row(task: MissionTask) -> dict[str, Any]:
+    """The columns known before the mission runs: identity, grid values and the draws."""
+    d = task.draws
+    return {
+        "scenario": task.key.scenario,
+        "point": task.key.point.label,
+        **task.key.point.as_dict(),
+        "seed": task.key.seed,
+        "source_north": d.source[0],
+        "source_east": d.source[1],
+        "start_north": d.start[0],
+        "start_east": d.start[1],
+        "flow_direction_deg": d.flow_direction_deg,
+        "flow_speed": d.flow_speed,
+        "meander": d.meander,
+        "world_seed": d.world_seed,
+        "mission_id": task.mission_id,
+    }
+
+
+def error_row(task: MissionTask, error_text: str, tb: str | None = None, wall_s: float | None = None) -> dict[str, Any]:
+    """The row of a mission that failed."""
+    return {**base_row(task), "status": "error", "error_text": error_text, "traceback": tb, "wall_s": wall_s}
+
+
+def result_row(task: MissionTask, result: SimResult) -> dict[str, Any]:
+    """The row of a mission that ran: declaration, correctness and the paper's metrics of the final cycle."""
+    row = base_row(task)
+    m = result.metrics
+    error_m = m.error[2] if m.error is not None else None
+    declared = result.declaration is not None
+    correct = declared and error_m is not None and error_m <= task.success_radius_m
+    last = m.cycles[-1] if m.cycles else None
+    row.update(
+        status="ok",
+        error_text=None,
+        sim_status=result.status,
+        declared=declared,
+        correct=correct,
+        false_declaration=declared and not correct,
+        error_m=error_m,
+        declared_north=None if result.declaration is None else result.declaration.north,
+        declared_east=None if result.declaration is None else result.declaration.east,
+        declared_t=None if result.declaration is None else result.declaration.t,
+        cycles=len(m.cycles),
+        handback_reason=result.handback_reason,
+        sim_s=result.sim_s,
+        wall_s=result.wall_s,
+    )
+    for name in ("T_F", "T_T", "T_D", "T_total", "D0", "D1", "D2", "D3"):
+        row[name] = None if last is None else getattr(last, name)
+    if result.status in FAILED_SIM_STATUSES:
+        row.update(status="error", error_text=f"simulation {result.status}: {result.message}")
+    return row
+
+
+def run_mission(task: MissionTask) -> dict[str, Any]:
+    """Fly one mission and return its row; an exception becomes an ``error`` row (the experiment goes on)."""
+    t0 = time.perf_counter()
+    try:
+        result = simulate(task.scenario, task.draws.world_seed)
+        return result_row(task, result)
+    except Exception as exc:
+        return error_row(task, f"{type(exc).__name__}: {exc}", traceback.format_exc(), time.perf_counter() - t0)

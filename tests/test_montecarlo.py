@@ -1,0 +1,493 @@
+"""Monte Carlo experiments: the file, the seeds, running on processes and Dask, never losing work, the summary."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import pyarrow.parquet as pq
+import pytest
+
+from plumetrace.cli import main
+from plumetrace.errors import ConfigError
+from plumetrace.metrics import Cycle, MissionMetrics
+from plumetrace.montecarlo import (
+    LocalBackend,
+    MissionTask,
+    load_experiment,
+    make_task,
+    mission_world,
+    run_experiment,
+    run_mission,
+    wilson_interval,
+)
+from plumetrace.montecarlo.draws import draw_source, draw_start
+from plumetrace.montecarlo.executors import DaskBackend
+from plumetrace.montecarlo.stats import mcnemar_exact_p
+from plumetrace.montecarlo.worker import result_row
+from plumetrace.planner.messages import Declaration
+
+#: A short mission: 150 s after a 300 s spin-up (about 0.1 s of wall time each).
+SHORT_SCENARIO = """
+[scenario]
+name = "{name}"
+description = "{description}"
+duration_s = {duration}
+launch = [76.9, -151.3]
+launch_heading_deg = 116.9
+spinup_s = 300.0
+
+[oparea]
+corners = [[130.0, -46.0], [54.0, -129.0], [-130.0, 46.0], [-54.0, 129.0]]
+
+[mission]
+speed = 1.5
+altitude = 2.0
+start = [49.7, -97.8]
+home = [0.0, 0.0]
+
+[world.flow]
+kind = "{flow}"
+mean_speed = 0.075
+mean_direction_deg = 145.5
+
+[world.plume]
+source = [43.0, -55.0]
+"""
+
+EXPERIMENT = """
+[experiment]
+name = "small"
+seeds = 3
+scenarios = ["short.toml"]
+success_radius_m = 20.0
+
+[randomize]
+source_jitter_m = 10.0
+start_jitter_m = 20.0
+flow_direction_jitter_deg = 15.0
+flow_speed_range = [0.05, 0.10]
+meander_range = [0.02, 0.06]
+
+[grid]
+lambda_s = [4.5, 8.5]
+"""
+
+#: The columns docs/montecarlo.md and DESIGN.md promise.
+PROMISED = [
+    *("scenario", "seed", "lambda_s", "status", "error_text", "declared", "correct", "false_declaration"),
+    *("error_m", "T_F", "T_T", "T_D", "T_total", "D0", "D1", "D2", "D3", "cycles", "sim_s", "wall_s"),
+    *("source_north", "source_east", "start_north", "start_east", "flow_direction_deg", "flow_speed"),
+    *("meander", "world_seed", "mission_id"),
+]
+
+
+def write_scenario(directory: Path, name: str = "short", duration: float = 150.0, flow: str = "meander", **kw) -> Path:
+    path = directory / f"{name}.toml"
+    text = SHORT_SCENARIO.format(name=name, duration=duration, flow=flow, description=kw.get("description", ""))
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def write_experiment(directory: Path, text: str = EXPERIMENT, name: str = "experiment.toml") -> Path:
+    directory.mkdir(parents=True, exist_ok=True)
+    if not (directory / "short.toml").exists():
+        write_scenario(directory)
+    path = directory / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def rows_of(out: Path) -> list[dict]:
+    return pq.read_table(out / "results.parquet").to_pylist()
+
+
+def without_wall(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+def journal_ids(out: Path) -> list[str]:
+    return [
+        json.loads(line)["mission_id"]
+        for part in sorted((out / "journal").glob("part-*.jsonl"))
+        for line in part.read_text().splitlines()
+    ]
+
+
+# Worker functions for the failure tests: module level, so that worker processes can import them.
+def raising_mission(task: MissionTask) -> dict:
+    if task.key.seed == 1:
+        raise RuntimeError(f"injected failure for seed {task.key.seed}")
+    return run_mission(task)
+
+
+def always_dying_mission(task: MissionTask) -> dict:
+    if task.key.seed == 1:
+        os._exit(3)  # kills its worker process, every time
+    return run_mission(task)
+
+
+def once_dying_mission(task: MissionTask) -> dict:
+    """Seed 2 kills its worker the first time only (a marker file in the directory named by the description)."""
+    marker = Path(task.scenario.description) / f"died-{task.mission_id}"
+    if task.key.seed == 2 and not marker.exists():
+        marker.write_text("x")
+        os._exit(3)
+    return run_mission(task)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The small experiment run through the CLI on two workers."""
+    d = tmp_path_factory.mktemp("reference")
+    exp = write_experiment(d)
+    out = d / "out"
+    assert main(["montecarlo", str(exp), "--out", str(out), "--workers", "2"]) == 0
+    return exp, out
+
+
+# -- a small experiment ---------------------------------------------------------------------------------------------
+def test_small_experiment_on_two_workers_writes_rows_summary_and_figures(reference) -> None:
+    exp, out = reference
+    rows = rows_of(out)
+    assert len(rows) == 6 and len({r["mission_id"] for r in rows}) == 6
+    assert [(r["lambda_s"], r["seed"]) for r in rows] == [(4.5, 0), (4.5, 1), (4.5, 2), (8.5, 0), (8.5, 1), (8.5, 2)]
+    assert set(PROMISED) <= set(rows[0])
+    assert all(r["status"] == "ok" and r["scenario"] == "short" and r["sim_s"] > 0 for r in rows)
+    for r in rows:  # the draws stay within their ranges
+        assert math.dist((r["source_north"], r["source_east"]), (43.0, -55.0)) <= 10.0
+        assert math.dist((r["start_north"], r["start_east"]), (49.7, -97.8)) <= 20.0
+        assert abs((r["flow_direction_deg"] - 145.5 + 180) % 360 - 180) <= 15.0
+        assert 0.05 <= r["flow_speed"] <= 0.10 and 0.02 <= r["meander"] <= 0.06
+    # common worlds: both points fly the same worlds, seed by seed
+    by_seed = {}
+    for r in rows:
+        by_seed.setdefault(r["seed"], []).append((r["world_seed"], r["source_north"], r["flow_speed"]))
+    assert all(a == b for a, b in by_seed.values())
+    assert len({w[0][0] for w in by_seed.values()}) == 3
+    summary = (out / "summary.md").read_text()
+    assert "| lambda_s=4.5 | 3 | 0 |" in summary and "Wilson" in summary
+    assert (out / "montecarlo-outcomes.png").stat().st_size > 0 and (out / "montecarlo-lambda_s.png").stat().st_size > 0
+    assert json.loads((out / "experiment.json").read_text())["fingerprint"] == load_experiment(exp).fingerprint()
+
+
+def test_a_rerun_with_everything_finished_runs_nothing_and_adds_nothing(reference, capsys) -> None:
+    exp, out = reference
+    before = rows_of(out)
+    assert main(["montecarlo", str(exp), "--out", str(out)]) == 0
+    assert "6 already there, 0 run now" in capsys.readouterr().out
+    assert rows_of(out) == before and len(journal_ids(out)) == 6
+
+
+def test_one_and_two_workers_give_the_same_rows(reference, tmp_path) -> None:
+    exp, out = reference
+    report = run_experiment(load_experiment(exp), tmp_path / "one", workers=1, progress=False)
+    assert report.finished == 6 and report.errors == 0
+    assert without_wall(rows_of(tmp_path / "one")) == without_wall(rows_of(out))
+
+
+def test_a_dask_local_cluster_gives_the_same_rows(reference, tmp_path) -> None:
+    distributed = pytest.importorskip("distributed", reason="dask[distributed] is not installed (plumetrace[dask])")
+    exp, out = reference
+    with (
+        distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        backend = DaskBackend(client)
+        report = run_experiment(load_experiment(exp), tmp_path / "dask", backend=backend, progress=False)
+    assert report.finished == 6 and report.errors == 0
+    assert without_wall(rows_of(tmp_path / "dask")) == without_wall(rows_of(out))
+
+
+# -- never losing work ------------------------------------------------------------------------------------------------
+def test_a_killed_run_resumes_without_duplicates(reference, tmp_path) -> None:
+    exp_text = EXPERIMENT.replace("seeds = 3", "seeds = 6")
+    exp = write_experiment(tmp_path, exp_text)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "plumetrace", "montecarlo", str(exp), "--out", str(out), "--workers", "2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and len(list((out / "journal").glob("part-*.jsonl"))) < 3:
+            time.sleep(0.02)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the run and its workers, mid-experiment
+        proc.wait()
+    finished_before = set(journal_ids(out))
+    assert 3 <= len(finished_before) < 12, "the kill came too late to test anything"
+    assert not (out / "results.parquet").exists()
+    report = run_experiment(load_experiment(exp), out, workers=2, progress=False)
+    assert report.skipped == len(finished_before) and report.counts.finished == 12 - len(finished_before)
+    ids = journal_ids(out)
+    assert len(ids) == len(set(ids)) == 12  # nothing twice, nothing missing
+    rows = rows_of(out)
+    assert len(rows) == 12 and all(r["status"] == "ok" for r in rows)
+    # the first six missions are the reference experiment's: the same rows, whichever run finished them
+    first = [r for r in rows if r["seed"] < 3]
+    assert without_wall(first) == without_wall(rows_of(reference[1]))
+
+
+def test_an_interrupted_run_keeps_its_rows_and_an_extended_experiment_reuses_them(reference, tmp_path) -> None:
+    exp, _ = reference
+    out = tmp_path / "out"
+
+    def interrupt(rows):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment(load_experiment(exp), out, workers=2, progress=False, on_rows=interrupt)
+    partial = rows_of(out)  # consolidated on the way out
+    assert 1 <= len(partial) < 6
+    assert "Incomplete" in (out / "summary.md").read_text()
+    # more seeds: the same experiment extended, so the directory is accepted and finished missions are kept
+    bigger = write_experiment(tmp_path, EXPERIMENT.replace("seeds = 3", "seeds = 4"), "bigger.toml")
+    report = run_experiment(load_experiment(bigger), out, workers=2, progress=False)
+    assert report.skipped == len(partial) and report.finished == 8
+    assert len(journal_ids(out)) == 8
+
+
+def test_a_mission_that_raises_is_recorded_and_the_rest_finish_then_retry_errors(reference, tmp_path) -> None:
+    exp, _ = reference
+    out = tmp_path / "out"
+    report = run_experiment(load_experiment(exp), out, workers=2, progress=False, mission_fn=raising_mission)
+    rows = rows_of(out)
+    assert report.finished == 6 and report.errors == 2
+    failed = [r for r in rows if r["status"] == "error"]
+    assert [r["seed"] for r in failed] == [1, 1]
+    assert failed[0]["error_text"] == "RuntimeError: injected failure for seed 1"
+    assert failed[0]["declared"] is None and failed[0]["world_seed"] is not None  # the draws are still recorded
+    assert all(r["status"] == "ok" for r in rows if r["seed"] != 1)
+    assert "injected failure" in (out / "summary.md").read_text()
+    again = run_experiment(load_experiment(exp), out, workers=2, progress=False, retry_errors=True)
+    assert again.skipped == 4 and again.errors == 0
+    assert len(rows_of(out)) == 6
+
+
+ONE_POINT = EXPERIMENT.replace("seeds = 3", "seeds = 4").replace("lambda_s = [4.5, 8.5]", "")
+
+
+def test_a_worker_that_always_dies_is_retried_once_alone_then_recorded(tmp_path) -> None:
+    exp = write_experiment(tmp_path, ONE_POINT)
+    report = run_experiment(
+        load_experiment(exp), tmp_path / "out", workers=2, progress=False, mission_fn=always_dying_mission
+    )
+    rows = rows_of(tmp_path / "out")
+    assert len(rows) == 4 and report.counts.died_twice == 1
+    assert [r["status"] for r in rows] == ["ok", "error", "ok", "ok"]  # the missions in flight with it are innocent
+    assert rows[1]["error_text"].startswith("worker process died twice while running this mission")
+
+
+def test_a_worker_that_dies_once_is_retried_and_its_mission_finishes(tmp_path) -> None:
+    markers = tmp_path / "markers"
+    markers.mkdir()
+    write_scenario(tmp_path, description=str(markers))
+    exp = write_experiment(tmp_path, ONE_POINT)
+    report = run_experiment(
+        load_experiment(exp), tmp_path / "out", workers=2, progress=False, mission_fn=once_dying_mission
+    )
+    assert report.counts.worker_deaths >= 1 and report.counts.died_twice == 0
+    assert [r["status"] for r in rows_of(tmp_path / "out")] == ["ok"] * 4
+    assert len(list(markers.iterdir())) == 1
+
+
+# -- the seeds and the draws ---------------------------------------------------------------------------------------
+def test_draws_depend_on_the_mission_only_and_stay_inside(tmp_path) -> None:
+    exp = write_experiment(
+        tmp_path,
+        EXPERIMENT.replace("source_jitter_m = 10.0", "source_jitter_m = 3000.0").replace(
+            "start_jitter_m = 20.0", "start_jitter_m = 3000.0"
+        ),
+    )
+    e = load_experiment(exp)
+    keys = e.missions()
+    forward = [mission_world(e, k)[1] for k in keys]
+    backward = [mission_world(e, k)[1] for k in reversed(keys)][::-1]
+    assert forward == backward
+    scenario = e.scenarios[0]
+    area = scenario.mission.oparea
+    n0, n1, e0, e1 = scenario.domain
+    for d in forward:
+        assert area.contains(*area.to_planning(*d.start))
+        assert n0 <= d.source[0] <= n1 and e0 <= d.source[1] <= e1
+    # every scenario built from the draws is valid (the Mission and the world accept it)
+    assert make_task(e, keys[0]).scenario.mission.start == forward[0].start
+
+
+def test_each_quantity_has_its_own_stream_and_common_worlds_can_be_switched_off(tmp_path) -> None:
+    e1 = load_experiment(write_experiment(tmp_path, EXPERIMENT, "a.toml"))
+    e2 = load_experiment(write_experiment(tmp_path, EXPERIMENT.replace("source_jitter_m = 10.0", ""), "b.toml"))
+    for k1, k2 in zip(e1.missions(), e2.missions(), strict=True):
+        d1, d2 = mission_world(e1, k1)[1], mission_world(e2, k2)[1]
+        assert d2.source == (43.0, -55.0) and d1.source != d2.source
+        assert (d1.start, d1.flow_speed, d1.world_seed) == (d2.start, d2.flow_speed, d2.world_seed)
+    e3 = load_experiment(
+        write_experiment(tmp_path, EXPERIMENT.replace("[randomize]", "common_worlds = false\n[randomize]"), "c.toml")
+    )
+    a, b = (mission_world(e3, k)[1] for k in (e3.missions()[0], e3.missions()[3]))  # same seed, other point
+    assert a.world_seed != b.world_seed and a.source != b.source
+
+
+def test_draws_outside_are_redrawn_then_clipped() -> None:
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        n, e = draw_source(rng, (0.0, 0.0), 1e6, (-1.0, 1.0, -1.0, 1.0))
+        assert -1.0 <= n <= 1.0 and -1.0 <= e <= 1.0
+    from plumetrace.frames import OpArea
+
+    area = OpArea.from_corners([[130.0, -46.0], [54.0, -129.0], [-130.0, 46.0], [-54.0, 129.0]])
+    for _ in range(50):
+        assert area.contains(*area.to_planning(*draw_start(rng, (0.0, 0.0), 1e6, area)))
+
+
+# -- rows and statistics -----------------------------------------------------------------------------------------
+def _fake_result(error: float | None) -> SimpleNamespace:
+    cycle = Cycle(0.0, 10.0, 20.0, 50.0, 10.0, 10.0, 30.0, 50.0, 15.0, 20.0, 40.0, 60.0, 4 / 3, 1 / 3, True)
+    declaration = None if error is None else Declaration(t=50.0, north=43.0 + error, east=-55.0)
+    metrics = MissionMetrics(
+        [cycle], None if error is None else (43.0 + error, -55.0), None if error is None else (error, 0.0, error)
+    )
+    return SimpleNamespace(
+        metrics=metrics,
+        declaration=declaration,
+        status="rendezvous",
+        message="",
+        handback_reason="home reached",
+        sim_s=60.0,
+        wall_s=0.1,
+    )
+
+
+@pytest.mark.parametrize(
+    ("error", "declared", "correct", "false"),
+    [(None, False, False, False), (5.0, True, True, False), (20.0, True, True, False), (25.0, True, False, True)],
+)
+def test_a_row_says_declared_correct_or_false(tmp_path, error, declared, correct, false) -> None:
+    e = load_experiment(write_experiment(tmp_path))
+    row = result_row(make_task(e, e.missions()[0]), _fake_result(error))  # type: ignore[arg-type]
+    assert (row["declared"], row["correct"], row["false_declaration"]) == (declared, correct, false)
+    assert (row["T_D"], row["D3"], row["cycles"], row["status"]) == (30.0, 60.0, 1, "ok")
+
+
+def test_wilson_interval_and_mcnemar() -> None:
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
+    assert wilson_interval(5, 10) == pytest.approx((0.2366, 0.7634), abs=1e-4)
+    assert wilson_interval(10, 10) == pytest.approx((0.7225, 1.0), abs=1e-4)
+    assert all(math.isnan(v) for v in wilson_interval(0, 0))
+    assert mcnemar_exact_p(0, 0) == 1.0
+    assert mcnemar_exact_p(0, 6) == pytest.approx(2 / 64)
+    assert mcnemar_exact_p(3, 3) == 1.0
+
+
+# -- refusals --------------------------------------------------------------------------------------------------------
+def _base(**changes: str) -> str:
+    text = EXPERIMENT
+    for old, new in changes.items():
+        text = text.replace(old, new)
+    return text
+
+
+BAD = [
+    ("[grid]\nlambda_s = [4.5]\n", "experiment"),
+    (_base(**{'name = "small"\n': ""}), "experiment.name"),
+    (_base(**{'name = "small"': 'name = ""'}), "experiment.name"),
+    (_base(**{"seeds = 3": "seeds = 0"}), "experiment.seeds"),
+    (_base(**{"seeds = 3": 'seeds = "ten"'}), "experiment.seeds"),
+    (_base(**{"seeds = 3": "seeds = 3\nrepeats = 2"}), "experiment.repeats"),
+    (_base() + "\n[extra]\nx = 1\n", "extra"),
+    (_base(**{'scenarios = ["short.toml"]': "scenarios = []"}), "experiment.scenarios"),
+    (_base(**{'scenarios = ["short.toml"]': 'scenarios = ["nowhere.toml"]'}), "experiment.scenarios[0]"),
+    (_base(**{'scenarios = ["short.toml"]': 'scenarios = ["short.toml", "short.toml"]'}), "experiment.scenarios[1]"),
+    (_base(**{"success_radius_m = 20.0": "success_radius_m = -1.0"}), "experiment.success_radius_m"),
+    (_base(**{"seeds = 3": 'seeds = 3\ndesign = "random"'}), "experiment.design"),
+    (_base(**{"seeds = 3": "seeds = 3\nfirst_seed = -1"}), "experiment.first_seed"),
+    (_base(**{"source_jitter_m = 10.0": "source_jitter_m = -5.0"}), "randomize.source_jitter_m"),
+    (_base(**{"source_jitter_m = 10.0": "source_jiter_m = 5.0"}), "randomize.source_jiter_m"),
+    (_base(**{"flow_direction_jitter_deg = 15.0": "flow_direction_jitter_deg = 200.0"}), "randomize.flow_direction"),
+    (_base(**{"[0.05, 0.10]": "[0.10, 0.05]"}), "randomize.flow_speed_range"),
+    (_base(**{"[0.05, 0.10]": "[0.10]"}), "randomize.flow_speed_range"),
+    (_base(**{"[0.05, 0.10]": "[-0.1, 0.05]"}), "randomize.flow_speed_range"),
+    (_base(**{'scenarios = ["short.toml"]': 'scenarios = ["uniform.toml"]'}), "randomize.meander_range"),
+    (_base(**{"lambda_s = [4.5, 8.5]": "lambda_z = [4.5]"}), "grid.lambda_z"),
+    (_base(**{"lambda_s = [4.5, 8.5]": "lambda_s = 4.5"}), "grid.lambda_s"),
+    (_base(**{"lambda_s = [4.5, 8.5]": "lambda_s = []"}), "grid.lambda_s"),
+    (_base(**{"lambda_s = [4.5, 8.5]": "lambda_s = [4.5, 0.0]"}), "grid.lambda_s[1]"),
+    (_base(**{"lambda_s = [4.5, 8.5]": "lambda_s = [4.5, 4.5]"}), "grid.lambda_s[1]"),
+    (_base(**{"lambda_s = [4.5, 8.5]": "m_points = [6.5]"}), "grid.m_points[0]"),
+    (_base(**{"lambda_s = [4.5, 8.5]": "beta_deg = [95.0]"}), "grid.beta_deg[0]"),
+    (_base(**{"lambda_s = [4.5, 8.5]": "d_leaf_m = [20.0, 5.0]"}), "grid.d_leaf_m"),
+    (_base(**{"lambda_s = [4.5, 8.5]": "turning_radius_m = [8.0, 20.0]"}), "grid"),
+    ("[experiment\nname = 1", "file"),
+]
+
+
+@pytest.mark.parametrize(("text", "key"), BAD, ids=[f"{i}-{k}" for i, (_, k) in enumerate(BAD)])
+def test_a_bad_experiment_file_is_refused_naming_the_key(tmp_path, text, key) -> None:
+    write_scenario(tmp_path, "uniform", flow="uniform")
+    path = write_experiment(tmp_path, text)
+    with pytest.raises(ConfigError) as info:
+        load_experiment(path)
+    assert info.value.key.startswith(key), str(info.value)
+
+
+def test_the_cross_check_names_the_parameters(tmp_path) -> None:
+    path = write_experiment(tmp_path, _base(**{"lambda_s = [4.5, 8.5]": "d_leaf_m = [20.0, 5.0]"}))
+    with pytest.raises(ConfigError, match=r"grid.d_leaf_m = 5.0: must be greater than planner.turning_radius_m"):
+        load_experiment(path)
+
+
+def test_the_command_refuses_with_exit_2_before_anything_runs(reference, tmp_path, capsys) -> None:
+    exp, out = reference
+    bad = write_experiment(tmp_path, _base(**{"lambda_s = [4.5, 8.5]": "lambda_s = [0.0]"}), "bad.toml")
+    assert main(["montecarlo", str(bad), "--out", str(tmp_path / "new")]) == 2
+    assert "grid.lambda_s[0] = 0.0: must be a finite number in (0, inf) s" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists()
+    assert main(["montecarlo", str(exp), "--out", str(tmp_path / "w"), "--workers", "0"]) == 2
+    assert not (tmp_path / "w").exists()
+    # an --out that holds a different experiment (another success radius), or files that are not one
+    other = write_experiment(tmp_path, _base(**{"success_radius_m = 20.0": "success_radius_m = 10.0"}), "other.toml")
+    assert main(["montecarlo", str(other), "--out", str(out)]) == 2
+    assert "holds a different experiment" in capsys.readouterr().err
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "log.parquet").write_text("x")
+    assert main(["montecarlo", str(exp), "--out", str(foreign)]) == 2
+    assert "not a Monte Carlo experiment" in capsys.readouterr().err
+    assert sorted(p.name for p in foreign.iterdir()) == ["log.parquet"]
+
+
+def test_force_replaces_a_different_experiment(reference, tmp_path) -> None:
+    _, out = reference
+    target = tmp_path / "out"
+    shutil.copytree(out, target)
+    other = write_experiment(
+        tmp_path, _base(**{"success_radius_m = 20.0": "success_radius_m = 10.0", "seeds = 3": "seeds = 1"}), "o.toml"
+    )
+    assert main(["montecarlo", str(other), "--out", str(target), "--force", "--workers", "2"]) == 0
+    assert len(rows_of(target)) == 2 and len(journal_ids(target)) == 2
+
+
+def test_an_unreachable_dask_scheduler_is_refused() -> None:
+    pytest.importorskip("distributed", reason="dask[distributed] is not installed (plumetrace[dask])")
+    with pytest.raises(ConfigError, match="--dask"):
+        DaskBackend.connect("tcp://127.0.0.1:1", timeout_s=0.5)
+
+
+def test_local_backend_refuses_zero_workers() -> None:
+    with pytest.raises(ConfigError, match="--workers"):
+        LocalBackend(0)
+
+
+@pytest.mark.parametrize("path", sorted(Path(__file__).parent.parent.glob("examples/*.toml")), ids=lambda p: p.name)
+def test_the_shipped_examples_are_valid(path) -> None:
+    experiment = load_experiment(path)
+    assert experiment.missions()
