@@ -112,27 +112,47 @@ def random_filaments(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
     return f
 
 
-def binned_query(
-    f: dict[str, np.ndarray], pn: np.ndarray, pe: np.ndarray, pz: np.ndarray, min_cell: float, scalar: bool = False
-) -> np.ndarray:
+def cell_buffers(n: int, min_cell: float, max_cells: int | None = None) -> dict[str, np.ndarray]:
+    """Buffers for :func:`kernels.build_cells` over the filaments' region (north -50..50, east 0..30)."""
+    if max_cells is None:
+        max_cells = (math.ceil(100.0 / min_cell) + 1) * (math.ceil(30.0 / min_cell) + 1)
+    return {
+        "meta": np.zeros(5),
+        "start": np.zeros(max_cells + 1, dtype=np.int64),
+        "cell_of": np.zeros(max(n, 1), dtype=np.int64),
+        "box": np.empty((max_cells, 3)),
+        "table": np.empty((max(n, 1), 6)),
+    }
+
+
+KEYS = ("north", "east", "z", "inv_2r2", "peak", "cut2")
+
+
+def build(f: dict[str, np.ndarray], min_cell: float, max_cells: int | None = None) -> dict[str, np.ndarray]:
     n = f["north"].size
-    north0, north1, east0, east1 = -50.0, 50.0, 0.0, 30.0
-    cell = max(math.sqrt(f["cut2"].max()) / kernels.REACH if n else 0.0, min_cell)
-    n_ci = max(1, math.ceil((north1 - north0) / cell))
-    n_cj = max(1, math.ceil((east1 - east0) / cell))
-    meta = np.array([north0, east0, cell, n_ci, n_cj], dtype=float)
-    start = np.zeros(n_ci * n_cj + 1, dtype=np.int64)
-    cell_of = np.zeros(max(n, 1), dtype=np.int64)
-    box = np.empty((n_ci * n_cj, 3))
-    table = np.empty((max(n, 1), 6))
-    keys = ("north", "east", "z", "inv_2r2", "peak", "cut2")
-    kernels.build_cells(n, *(np.ascontiguousarray(f[k]) for k in keys), meta, start, cell_of, box, table)
+    b = cell_buffers(n, min_cell, max_cells)
+    kernels.build_cells(
+        n, *(np.ascontiguousarray(f[k]) for k in KEYS), min_cell, b["meta"], b["start"], b["cell_of"], b["box"],
+        b["table"],
+    )  # fmt: skip
+    return b
+
+
+def binned_query(
+    f: dict[str, np.ndarray],
+    pn: np.ndarray,
+    pe: np.ndarray,
+    pz: np.ndarray,
+    min_cell: float,
+    scalar: bool = False,
+    max_cells: int | None = None,
+) -> np.ndarray:
+    b = build(f, min_cell, max_cells)
+    cells = (b["meta"], b["start"], b["box"], b["table"])
     if scalar:
-        return np.array(
-            [kernels.query_point(a, b, c, meta, start, box, table) for a, b, c in zip(pn, pe, pz, strict=True)]
-        )
+        return np.array([kernels.query_point(a, c, d, *cells) for a, c, d in zip(pn, pe, pz, strict=True)])
     out = np.empty(pn.size)
-    kernels.query_points(pn, pe, pz, out, meta, start, box, table)
+    kernels.query_points(pn, pe, pz, out, *cells)
     return out
 
 
@@ -145,9 +165,17 @@ def brute_force(f: dict[str, np.ndarray], pn: np.ndarray, pe: np.ndarray, pz: np
 
 
 @pytest.mark.parametrize(
-    ("seed", "n", "min_cell"), [(0, 2000, 0.5), (1, 500, 3.0), (2, 1, 0.5), (3, 0, 0.5), (4, 3000, 40.0)]
+    ("seed", "n", "min_cell", "max_cells"),
+    [
+        (0, 2000, 0.5, None),
+        (1, 500, 3.0, None),
+        (2, 1, 0.5, None),
+        (3, 0, 0.5, None),
+        (4, 3000, 40.0, None),
+        (5, 2000, 0.5, 7),
+    ],
 )
-def test_binned_query_matches_brute_force(seed: int, n: int, min_cell: float) -> None:
+def test_binned_query_matches_brute_force(seed: int, n: int, min_cell: float, max_cells: int | None) -> None:
     """Same cut-off: equal to 1e-9 relative. No cut-off: within n * cutoff_level (each neglected term is smaller)."""
     rng = np.random.default_rng(seed)
     f = random_filaments(rng, n)
@@ -155,8 +183,9 @@ def test_binned_query_matches_brute_force(seed: int, n: int, min_cell: float) ->
     pn = np.concatenate([rng.uniform(-70.0, 70.0, m // 2), f["north"][: m // 2] + rng.normal(0, 1.0, min(n, m // 2))])
     pe = np.concatenate([rng.uniform(-20.0, 50.0, m // 2), f["east"][: m // 2] + rng.normal(0, 1.0, min(n, m // 2))])
     pz = rng.uniform(0.0, 5.0, pn.size)
-    got = binned_query(f, pn, pe, pz, min_cell)
-    np.testing.assert_array_equal(binned_query(f, pn[:300], pe[:300], pz[:300], min_cell, scalar=True), got[:300])
+    got = binned_query(f, pn, pe, pz, min_cell, max_cells=max_cells)
+    scalar = binned_query(f, pn[:300], pe[:300], pz[:300], min_cell, scalar=True, max_cells=max_cells)
+    np.testing.assert_array_equal(scalar, got[:300])
     same_cut = brute_force(f, pn, pe, pz, cut=True)
     np.testing.assert_allclose(got, same_cut, rtol=1e-9, atol=1e-300)
     uncut = brute_force(f, pn, pe, pz, cut=False)
@@ -226,3 +255,158 @@ def test_meander_substep_matches_reference_and_is_monotone() -> None:
     # monotone at a stable sub-step: the interior stays inside the old field's range
     for old, new in ((u, u2), (v, v2)):
         assert old.min() - 1e-15 <= new[1:-1, 1:-1].min() and new[1:-1, 1:-1].max() <= old.max() + 1e-15
+
+
+@pytest.mark.parametrize("bit_generator", [np.random.PCG64, np.random.SFC64])
+def test_standard_normals_are_the_generators_own(bit_generator: type[np.random.BitGenerator]) -> None:
+    """The same numbers as ``rng.standard_normal(out=...)``, and the Generator left in the same state."""
+    fast = np.random.Generator(bit_generator(11))
+    ref = np.random.Generator(bit_generator(11))
+    for size in (0, 1, 3001):
+        out = np.empty(size)
+        kernels.standard_normals(fast, out)
+        np.testing.assert_array_equal(out, ref.standard_normal(size))
+    np.testing.assert_array_equal(fast.standard_normal(5), ref.standard_normal(5))
+    assert repr(fast.bit_generator.state) == repr(ref.bit_generator.state)
+
+
+def ref_cells(f: dict[str, np.ndarray], min_cell: float) -> dict[str, np.ndarray]:
+    """The cell list written with NumPy: bounding box of the contributing filaments, stable sort by cell."""
+    keep = np.flatnonzero(f["cut2"] > 0.0)
+    north, east, cut2 = f["north"][keep], f["east"][keep], f["cut2"][keep]
+    cell = max(math.sqrt(cut2.max()) / kernels.REACH, min_cell)
+    n_ci = int((north.max() - north.min()) / cell) + 1
+    n_cj = int((east.max() - east.min()) / cell) + 1
+    i = np.minimum(((north - north.min()) / cell).astype(int), n_ci - 1)
+    j = np.minimum(((east - east.min()) / cell).astype(int), n_cj - 1)
+    c = i * n_cj + j
+    order = np.argsort(c, kind="stable")
+    rows = keep[order]
+    table = np.column_stack([f[k][rows] for k in ("north", "east", "z", "cut2", "inv_2r2", "peak")])
+    start = np.searchsorted(c[order], np.arange(n_ci * n_cj + 1))
+    box = np.empty((n_ci * n_cj, 3))
+    for k in range(n_ci * n_cj):
+        members = table[start[k] : start[k + 1]]
+        box[k] = (members[:, 2].min(), members[:, 2].max(), members[:, 3].max()) if members.size else (
+            math.inf, -math.inf, 0.0)  # fmt: skip
+    return {"meta": np.array([north.min(), east.min(), cell, n_ci, n_cj]), "start": start, "box": box, "table": table}
+
+
+@pytest.mark.parametrize(("seed", "n", "min_cell"), [(0, 3000, 0.5), (1, 400, 4.0), (2, 1, 0.5)])
+def test_cell_build_matches_reference(seed: int, n: int, min_cell: float) -> None:
+    f = random_filaments(np.random.default_rng(seed), n)
+    f["cut2"][: n // 10] = 0.0  # some filaments contribute nothing: left out
+    if n == 1:
+        f["cut2"][0] = 1.0
+    got = build(f, min_cell)
+    want = ref_cells(f, min_cell)
+    np.testing.assert_array_equal(got["meta"], want["meta"])
+    n_cells = int(want["meta"][3] * want["meta"][4])
+    np.testing.assert_array_equal(got["start"][: n_cells + 1], want["start"])
+    m = int(want["start"][-1])
+    np.testing.assert_array_equal(got["table"][:m], want["table"])
+    np.testing.assert_array_equal(got["box"][:n_cells], want["box"])
+
+
+def test_cell_build_grows_the_cells_to_fit_the_buffers_and_handles_no_filaments() -> None:
+    f = random_filaments(np.random.default_rng(6), 2000)
+    b = build(f, 0.5, max_cells=7)
+    assert b["meta"][3] * b["meta"][4] <= 7
+    assert b["start"][int(b["meta"][3] * b["meta"][4])] == (f["cut2"] > 0).sum()
+    empty = build(random_filaments(np.random.default_rng(7), 0), 0.5)
+    assert tuple(empty["meta"][3:]) == (1.0, 1.0) and empty["start"][1] == 0
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_grid_evaluation_matches_brute_force(seed: int) -> None:
+    """``FilamentPlume.concentration_grid`` (cell list + batched queries) against a sum over every filament."""
+    from plumetrace.world.flow import MeanderingFlow
+    from plumetrace.world.plume import FilamentPlume, spin_up
+
+    box = (-100.0, 100.0, -60.0, 140.0)
+    flow = MeanderingFlow(box, seed, spinup_s=300.0)
+    plume = FilamentPlume(flow, (0.0, 0.0), box, seed, release_rate=5.0, kz=0.01)
+    spin_up(plume, flow, 600.0, 1.0)
+    fil = plume.filaments()
+    assert fil.north.size > 2000
+    f = {
+        "north": fil.north,
+        "east": fil.east,
+        "z": fil.z,
+        "inv_2r2": 0.5 / fil.radius**2,
+        "peak": fil.peak,
+        "cut2": np.where(
+            fil.peak > CUTOFF_LEVEL, 2 * fil.radius**2 * np.log(np.maximum(fil.peak, CUTOFF_LEVEL) / CUTOFF_LEVEL), 0
+        ),
+    }
+    north = np.linspace(fil.north.min() - 5, fil.north.max() + 5, 60)
+    east = np.linspace(fil.east.min() - 5, fil.east.max() + 5, 40)
+    z = 0.5
+    grid = plume.concentration_grid(north, east, z)
+    assert grid.shape == (60, 40)
+    nn, ee = np.meshgrid(north, east, indexing="ij")
+    pn, pe, pz = nn.ravel(), ee.ravel(), np.full(nn.size, z)
+    np.testing.assert_allclose(grid.ravel(), brute_force(f, pn, pe, pz, cut=True), rtol=1e-9, atol=1e-300)
+    uncut = brute_force(f, pn, pe, pz, cut=False)
+    assert np.all(np.abs(grid.ravel() - uncut) <= fil.north.size * CUTOFF_LEVEL + 1e-12 * uncut)
+    assert (grid > 0.2).sum() > 10  # the plume is on the grid, the test is not vacuous
+    # the scalar path gives the same numbers
+    for k in range(0, nn.size, 97):
+        assert plume.concentration_at(pn[k], pe[k], z) == grid.ravel()[k]
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_flow_interpolation_matches_reference(seed: int) -> None:
+    """``velocity`` (array) and ``velocity_at`` (scalar) of a meandering field against bilinear on its grid."""
+    from plumetrace.world.flow import MeanderingFlow
+
+    flow = MeanderingFlow((-80.0, 120.0, -40.0, 60.0), seed, spinup_s=600.0)
+    for _ in range(20):
+        flow.step(1.0)
+    g = flow.grid()
+    rng = np.random.default_rng(seed)
+    north = rng.uniform(-120.0, 160.0, (30, 20))  # also outside the box: clamped
+    east = rng.uniform(-70.0, 90.0, (30, 20))
+    ref_n, ref_e = ref_interp(
+        north.ravel(), east.ravel(), (g.north0, g.east0, g.d_north, g.d_east, g.v_north, g.v_east)
+    )
+    got_n, got_e = flow.velocity(north, east)
+    assert got_n.shape == north.shape
+    np.testing.assert_allclose(got_n.ravel(), ref_n, rtol=1e-13, atol=1e-16)
+    np.testing.assert_allclose(got_e.ravel(), ref_e, rtol=1e-13, atol=1e-16)
+    for k in range(0, north.size, 37):
+        un, ve = flow.velocity_at(north.flat[k], east.flat[k])
+        assert un == pytest.approx(ref_n[k], rel=1e-13, abs=1e-16) and ve == pytest.approx(
+            ref_e[k], rel=1e-13, abs=1e-16
+        )
+    assert np.ptp(g.v_north) > 0.0  # a field that varies, so the interpolation is exercised
+
+
+def test_bilinear_field_matches_reference() -> None:
+    rng = np.random.default_rng(12)
+    nn, ne = 6, 9
+    corners = rng.normal(0.0, 0.05, (2, 4))
+    u, v = np.zeros((nn, ne)), np.zeros((nn, ne))
+    kernels.set_bilinear(u, v, corners, 0.07, -0.02, False)
+    s = np.linspace(0, 1, nn)[:, None]
+    r = np.linspace(0, 1, ne)[None, :]
+    for field, c, mean in ((u, corners[0], 0.07), (v, corners[1], -0.02)):
+        want = mean + (1 - s) * (1 - r) * c[0] + (1 - s) * r * c[1] + s * (1 - r) * c[2] + s * r * c[3]
+        np.testing.assert_allclose(field, want, rtol=1e-13, atol=1e-16)
+
+
+def test_plume_step_draws_the_same_normals_either_way(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled draw (many normals) and NumPy's own (few) give the same plume, step for step."""
+    from plumetrace.world import plume as plume_module
+    from plumetrace.world.flow import UniformFlow
+
+    runs = []
+    for threshold in (0, 10**9):  # always compiled, never compiled
+        monkeypatch.setattr(plume_module, "_COMPILED_NORMALS_MIN", threshold)
+        flow = UniformFlow(0.1, 0.02)
+        plume = plume_module.FilamentPlume(flow, (0.0, 0.0), (-10.0, 200.0, -50.0, 50.0), 3, release_rate=5.0)
+        plume_module.spin_up(plume, flow, 400.0, 1.0)
+        runs.append(plume.filaments())
+    assert runs[0].north.size > 1000
+    for a, b in zip(*runs, strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -1,17 +1,18 @@
 """Compiled kernels of the flow and the filament plume (numba, one core, typed, cached).
 
-Each kernel does one thing on structure-of-arrays float64 buffers and allocates nothing; random numbers are
-drawn by the caller's ``numpy.random.Generator`` and passed in, so the Generator stays the only source of
-randomness. Grids are indexed ``[i_north, j_east]``. Units as in the callers: metres, seconds, m/s; the
-plume's concentrations are sensor units.
+Each kernel does one thing on structure-of-arrays float64 buffers and allocates nothing; random numbers come
+from the caller's ``numpy.random.Generator`` (drawn by it or by :func:`standard_normals`, and passed in), so
+the Generator stays the only source of randomness. Grids are indexed ``[i_north, j_east]``. Units as in the
+callers: metres, seconds, m/s; the plume's concentrations are sensor units.
 
 - :func:`interp_point`, :func:`interp_points`: bilinear interpolation of a gridded velocity (clamped at the
   grid's edges, i.e. constant outside it).
 - :func:`set_bilinear`, :func:`advance_meander`: the Farrell flow field, its coloured-noise boundary values
   and its sub-steps.
+- :func:`standard_normals`: the Generator's standard normals, drawn in compiled code.
 - :func:`update_filaments`: advection, dispersion, growth and removal (in-place compaction) of filaments.
-- :func:`build_cells`: counting sort of the filaments into square 2-D cells (a cell list) with per-cell
-  bounds for pruning.
+- :func:`build_cells`: counting sort of the filaments into square 2-D cells (a cell list) over their bounding
+  box, with per-cell bounds for pruning.
 - :func:`query_point`, :func:`query_points`: concentration at one or many points from the cell list.
 """
 
@@ -22,7 +23,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 from numba import boolean, float64, int64, njit, void
-from numba.core.types import UniTuple
+from numba.core.types import UniTuple, npy_rng
 
 FArray = npt.NDArray[np.float64]
 IArray = npt.NDArray[np.int64]
@@ -189,6 +190,19 @@ def advance_meander(
     return vmax
 
 
+@njit(void(npy_rng, _A), cache=True)
+def standard_normals(rng: np.random.Generator, out: FArray) -> None:
+    """Fill ``out`` with standard normals from ``rng``, one after the other.
+
+    The same numbers, leaving the Generator in the same state, as ``rng.standard_normal(out=out)`` (numba
+    draws from the Generator's own bit generator with NumPy's algorithm), in about a third of the time.
+    Like any compiled use of a Generator it does not take the Generator's lock: do not share ``rng`` with
+    another thread meanwhile.
+    """
+    for k in range(out.shape[0]):
+        out[k] = rng.standard_normal()
+
+
 _UPDATE_SIG = int64(
     int64, _A, _A, _A, _A, _A, _A, _A, _A, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F,
     _A2, _A2,
@@ -275,10 +289,10 @@ def update_filaments(
 T_NORTH, T_EAST, T_Z, T_CUT2, T_INV_2R2, T_PEAK = range(6)
 B_ZLO, B_ZHI, B_CUT2 = range(3)
 REACH = 2
-"""Cells searched on each side of a query's cell: the cell side must be at least the largest cut-off / REACH."""
+"""Cells searched on each side of a query's cell: the cell side is at least the largest cut-off / REACH."""
 
 
-@njit(void(int64, _A, _A, _A, _A, _A, _A, _A, _I, _I, _A2, _A2), cache=True)
+@njit(void(int64, _A, _A, _A, _A, _A, _A, _F, _A, _I, _I, _A2, _A2), cache=True)
 def build_cells(
     n: int,
     north: FArray,
@@ -287,27 +301,47 @@ def build_cells(
     inv_2r2: FArray,
     peak: FArray,
     cut2: FArray,
+    min_cell: float,
     meta: FArray,
     cell_start: IArray,
     cell_of: IArray,
     cell_box: FArray,
     table: FArray,
 ) -> None:
-    """Counting sort of the first ``n`` filaments into the cells described by ``meta`` (see above).
+    """Counting sort of the first ``n`` filaments into a cell list over their bounding box; fills ``meta``.
 
-    Afterwards the filaments of cell c are ``table[cell_start[c]:cell_start[c + 1]]`` and ``cell_box[c]``
-    bounds them. Positions must lie inside the cells' extent (the plume's domain); filaments with a zero
-    cut-off (contributing nothing anywhere) are left out. ``cell_of`` is scratch of at least n entries,
-    ``cell_start`` has at least n_ci * n_cj + 1, ``cell_box`` at least n_ci * n_cj rows, ``table`` at least n.
+    Filaments with a zero cut-off (contributing nothing anywhere) are left out. The cells (see above) start
+    at the lowest north and east of the others; their side is the largest cut-off distance / REACH, at
+    least ``min_cell`` (m), and grows by 25 % steps while there would be more cells than ``cell_box`` has
+    rows. Afterwards the filaments of cell c are ``table[cell_start[c]:cell_start[c + 1]]`` and
+    ``cell_box[c]`` bounds them. ``cell_of`` is scratch of at least n entries, ``cell_start`` has at least
+    ``len(cell_box) + 1`` entries, ``table`` at least n rows.
     """
-    north0, east0, inv_cell = meta[0], meta[1], 1.0 / meta[2]
-    n_ci, n_cj = int(meta[3]), int(meta[4])
+    lo_n, hi_n, lo_e, hi_e, cut2_max = math.inf, -math.inf, math.inf, -math.inf, 0.0
+    for k in range(n):
+        if cut2[k] > 0.0:
+            lo_n = min(lo_n, north[k])
+            hi_n = max(hi_n, north[k])
+            lo_e = min(lo_e, east[k])
+            hi_e = max(hi_e, east[k])
+            cut2_max = max(cut2_max, cut2[k])
+    if cut2_max == 0.0:  # nothing to sort: one empty cell
+        lo_n, hi_n, lo_e, hi_e = 0.0, 0.0, 0.0, 0.0
+    cell = max(math.sqrt(cut2_max) / REACH, min_cell)
+    n_ci = int((hi_n - lo_n) / cell) + 1
+    n_cj = int((hi_e - lo_e) / cell) + 1
+    while n_ci * n_cj > cell_box.shape[0]:
+        cell *= 1.25
+        n_ci = int((hi_n - lo_n) / cell) + 1
+        n_cj = int((hi_e - lo_e) / cell) + 1
+    meta[0], meta[1], meta[2], meta[3], meta[4] = lo_n, lo_e, cell, n_ci, n_cj
+    inv_cell = 1.0 / cell
     n_cells = n_ci * n_cj
     cell_start[: n_cells + 1] = 0
     for k in range(n):
         if cut2[k] > 0.0:
-            i = min(max(int((north[k] - north0) * inv_cell), 0), n_ci - 1)
-            j = min(max(int((east[k] - east0) * inv_cell), 0), n_cj - 1)
+            i = min(int((north[k] - lo_n) * inv_cell), n_ci - 1)
+            j = min(int((east[k] - lo_e) * inv_cell), n_cj - 1)
             c = i * n_cj + j
             cell_of[k] = c
             cell_start[c + 1] += 1

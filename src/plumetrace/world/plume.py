@@ -20,9 +20,10 @@ Model (Farrell, Murlis, Li and Cardé 2002, with the changes noted):
   ``n_filaments * cutoff_level`` everywhere.
 - Removal: a filament is dropped when it leaves ``domain`` or its peak falls below ``floor``.
 
-Queries use a 2-D cell list whose cell side is half the largest cut-off distance, rebuilt lazily at the
-first query after a step; a query visits the 5 x 5 cells around it and skips every cell whose bounding box is
-farther than its filaments' largest cut-off, so it touches only filaments that can matter.
+Queries use a 2-D cell list over the filaments' bounding box whose cell side is half the largest cut-off
+distance, rebuilt lazily at the first query after a step; a query visits the 5 x 5 cells around it and skips
+every cell whose bounding box is farther than its filaments' largest cut-off, so it touches only filaments
+that can matter.
 
 Defaults and why (water, 0.02-0.12 m/s; pompy's air values are ten times too fast): see :class:`FilamentPlume`.
 """
@@ -42,6 +43,8 @@ from plumetrace.world.flow import Flow
 FArray = npt.NDArray[np.float64]
 
 _TWO_PI_15 = (2.0 * math.pi) ** 1.5
+_COMPILED_NORMALS_MIN = 1024
+"""From this many normals on, drawing them in compiled code pays for the ~7 us it costs to hand it the Generator."""
 
 
 class Filaments(NamedTuple):
@@ -186,7 +189,8 @@ class FilamentPlume:
         self._n = 0
         self._capacity = 0
         self._allocate(max(16, int(capacity)))
-        # cell list: side at least max(extent) / 256, so at most 257^2 cells
+        # cell list over the filaments' bounding box (inside the domain): side at least max(extent) / 256, so
+        # at most 257^2 cells
         extent = max(north_max - north_min, east_max - east_min)
         self._min_cell = extent / 256.0
         max_cells = (math.ceil((north_max - north_min) / self._min_cell) + 1) * (
@@ -194,7 +198,7 @@ class FilamentPlume:
         )
         self._cell_start = np.zeros(max_cells + 1, dtype=np.int64)
         self._cell_box = np.zeros((max_cells, 3))
-        self._meta = np.array([north_min, east_min, extent, 1.0, 1.0])  # see _kernels.build_cells
+        self._meta = np.zeros(5)  # set by _kernels.build_cells
         self._dirty = True
 
     # -- storage ---------------------------------------------------------------------------------------------
@@ -254,7 +258,10 @@ class FilamentPlume:
             self._age[lo:n] = 0.0
             self.released_total += k
         xi = self._xi[: 3 * n]
-        self.rng.standard_normal(out=xi)
+        if xi.size >= _COMPILED_NORMALS_MIN:
+            _kernels.standard_normals(self.rng, xi)  # the same numbers as below, three times faster when many
+        else:
+            self.rng.standard_normal(out=xi)
         g = self.flow.grid()
         north_min, north_max, east_min, east_max = self.domain
         self._n = _kernels.update_filaments(
@@ -269,17 +276,9 @@ class FilamentPlume:
     # -- concentration ---------------------------------------------------------------------------------------
 
     def _build_cells(self) -> None:
-        n = self._n
-        north_min, north_max, east_min, east_max = self.domain
-        cut_max = math.sqrt(float(self._cut2[:n].max())) if n else 0.0
-        cell = max(cut_max / _kernels.REACH, self._min_cell)
-        meta = self._meta
-        meta[2] = cell
-        meta[3] = max(1, math.ceil((north_max - north_min) / cell))
-        meta[4] = max(1, math.ceil((east_max - east_min) / cell))
         _kernels.build_cells(
-            n, self._north, self._east, self._z, self._inv_2r2, self._peak, self._cut2, meta, self._cell_start,
-            self._cell_of, self._cell_box, self._table,
+            self._n, self._north, self._east, self._z, self._inv_2r2, self._peak, self._cut2, self._min_cell,
+            self._meta, self._cell_start, self._cell_of, self._cell_box, self._table,
         )  # fmt: skip
         self._dirty = False
 
