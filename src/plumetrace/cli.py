@@ -48,6 +48,7 @@ def _simulate(args: argparse.Namespace) -> int:
     stream: list[Any] | None = [] if args.stream else None
     with progress_bar(scenario.duration_s, f"{scenario.name} seed {args.seed}") as update:
         result = simulate(scenario, args.seed, progress=update, stream=stream)
+    clear_earlier_run(out_dir)
     paths = write_run(result, out_dir)
     if stream is not None:
         paths.update(write_stream(scenario, stream, out_dir))
@@ -217,9 +218,14 @@ def prepare_out_dir(path: str, force: bool) -> Path:
     if earlier and not force:
         raise ConfigError("--out", path, f"holds an earlier run ({', '.join(earlier)}); use --force to replace it")
     out.mkdir(parents=True, exist_ok=True)
-    for name in earlier:  # --force: nothing of the earlier run may be mistaken for part of the new one
-        (out / name).unlink()
     return out
+
+
+def clear_earlier_run(out: Path) -> None:
+    """Remove the files of an earlier run (with ``--force``, once the new run has finished), so that nothing of it
+    is mistaken for part of the new one."""
+    for name in RUN_FILES:
+        (out / name).unlink(missing_ok=True)
 
 
 @contextlib.contextmanager

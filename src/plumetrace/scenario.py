@@ -171,10 +171,9 @@ def _check_consistent(s: Scenario, source: str | None) -> None:
             f"world.vehicle.min_turn_radius_m = {v.min_turn_radius_m:g} m",
             source,
         )
-    if s.world.fluorometer.sample_rate_hz > TICK_HZ:
-        raise ConfigError(
-            "world.fluorometer.sample_rate_hz",
-            s.world.fluorometer.sample_rate_hz,
-            f"must be at most {TICK_HZ:g} Hz, the simulator's tick",
-            source,
-        )
+    for key, rate in (
+        ("world.fluorometer.sample_rate_hz", s.world.fluorometer.sample_rate_hz),
+        ("world.adcp.sample_rate_hz", s.world.adcp.sample_rate_hz),
+    ):
+        if rate > TICK_HZ:
+            raise ConfigError(key, rate, f"must be at most {TICK_HZ:g} Hz, the simulator's tick", source)

@@ -1,10 +1,12 @@
 """The clock: the world steps, the sensors sample at their rates, the planner plans at 1 Hz.
 
-One tick is a fluorometer sample (9 Hz). Each tick the vehicle's navigated state and the sample go to the
-planner as protocol v1 messages (:class:`~plumetrace.planner.messages.Nav`, ``Chem``), and every ADCP reading
-(0.5 Hz) as a vehicle-frame ``FlowReading`` with the DVL velocity over ground in the navigation messages: the
-planner sees exactly what it would see on a vehicle, never the simulator's truth. The flow and plume step
-every ``plume_dt_s``.
+The clock ticks at 9 Hz (the REMUS fluorometer rate). Each tick the vehicle's navigated state goes to the
+planner as a protocol v1 :class:`~plumetrace.planner.messages.Nav`, each fluorometer sample (at the sensor's own
+rate, at most one per tick) as a ``Chem``, and every ADCP reading (0.5 Hz) as a vehicle-frame ``FlowReading``
+with the DVL velocity over ground in the navigation messages: the planner sees exactly what it would see on a
+vehicle, never the simulator's truth. The vehicle flies the commanded heading, speed and altitude. The flow and
+plume step at the end of every ``plume_dt_s`` interval, so a tick sees the field as it was at the interval's
+start.
 
 Mission A (a preplanned transit) drives the vehicle from the launch point to the mission's start; there the
 AMP (Mission B) takes over and runs until it hands back; Mission A then drives to the rendezvous, where the run
@@ -140,9 +142,9 @@ def simulate(
             while t >= next_plume_t - 1e-9:
                 plume.step(scenario.plume_dt_s)
                 flow.step(scenario.plume_dt_s)
-                next_plume_t += scenario.plume_dt_s
                 if observer is not None:
-                    observer(t, world)
+                    observer(next_plume_t, world)
+                next_plume_t += scenario.plume_dt_s
         except (FloatingPointError, ValueError) as exc:
             status, message = "blew_up", f"the flow or plume blew up at t = {t:.1f} s ({exc})"
             k -= 1
@@ -197,8 +199,9 @@ def simulate(
                 handback_reason = amp.hand_back.reason
         if phase == "transit":
             cmd_heading = _bearing(nav_n, nav_e, st_n, st_e)
-        elif phase == "return":
+        elif phase == "return":  # Mission A again: its own heading, speed and altitude
             cmd_heading = _bearing(nav_n, nav_e, rv_n, rv_e)
+            cmd_speed, cmd_altitude = mission.speed, mission.altitude
 
         # log the tick
         f64["t"][k] = t
