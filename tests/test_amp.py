@@ -299,11 +299,85 @@ def test_nothing_is_declared_after_the_hand_back() -> None:
 
 
 def test_catch_up_counts_cycles_exactly_at_float_edges() -> None:
+    """A message within 1e-9 s of a cycle time counts as at it: the cycle at 70.1 runs, the 69 before are skipped."""
     amp = AdaptiveMissionPlanner(make_mission())
     amp.handle(Nav(t=0.1, north=0.0, east=0.0, heading=0.0))
     out = amp.handle(Nav(t=70.0999999999999, north=0.0, east=0.0, heading=0.0))
-    assert len(out) == 1 and "68 planning cycles skipped" in out[0].note  # cycles 1..68 of 69 due
-    assert out[0].t == pytest.approx(70.1 - 1.0)  # the cycle at 70.1 is not due yet
+    assert len(out) == 1 and "69 planning cycles skipped" in out[0].note
+    assert out[0].t == pytest.approx(70.1)
+
+
+def test_nine_samples_to_every_cycle_despite_float_rounding() -> None:
+    """Sample times k/9 fall exactly on whole seconds every ninth sample; each cycle must still see nine."""
+    amp = AdaptiveMissionPlanner(make_mission())
+    counts = []
+    for k in range(9 * 2000):
+        t = k / 9.0
+        for m in (Nav(t=t, north=0.0, east=0.0, heading=0.0), Chem(t=t, value=0.0)):
+            if amp.handle(m):
+                counts.append(amp.percept.n_samples)
+    assert set(counts[1:]) == {9}
+
+
+def test_timestamps_and_velocities_out_of_range_are_rejected() -> None:
+    amp = AdaptiveMissionPlanner(make_mission())
+    assert isinstance(amp.handle(Nav(t=1e25, north=0.0, east=0.0, heading=0.0))[0], Rejected)
+    assert isinstance(amp.handle(FlowReading(t=0.5, north=1e308, east=0.0))[0], Rejected)
+    assert isinstance(amp.handle(Nav(t=1.0, north=0.0, east=0.0, heading=0.0, v_north=1e308, v_east=0.0))[0], Rejected)
+    amp.handle(Nav(t=2.0, north=0.0, east=0.0, heading=-5e-324))
+    out = amp.handle(Nav(t=3.0, north=0.0, east=0.0, heading=-5e-324))
+    assert 0.0 <= out[0].heading < 360.0
+
+
+def test_track_in_after_track_out_is_exactly_up_flow() -> None:
+    d = started()
+    d.second(0.0, 0.0, samples=(1.0,) + (0.0,) * 8)
+    d.second(-1.0, 1.0)
+    d.second(-1.0, 1.0)  # Track-Out with beta = +10
+    assert d.commands()[-1].behavior == "track_out" and angle_close(d.commands()[-1].heading, 190.0)
+    d.second(-1.0, 1.0, samples=(1.0,) * 9)
+    d.second(-1.0, 1.0)
+    assert d.commands()[-1].behavior == "track_in" and angle_close(d.commands()[-1].heading, 180.0)
+
+
+def test_the_first_leaf_is_on_the_side_of_the_last_beta() -> None:
+    """Flow along +x. A vehicle up-flow at y = +1 of the last point gets beta = +10 (theta = 190: back toward -y),
+    so the first leaf lies on the -y side; at y = -1 everything mirrors."""
+    for y in (1.0, -1.0):
+        d = started()
+        d.second(0.0, 0.0, samples=(1.0,) + (0.0,) * 8)
+        for _ in range(10):
+            d.second(-5.0, y)
+        assert d.commands()[-1].behavior == "reacquire"
+        assert d.amp.maintain_plume.beta == math.copysign(10.0, y)
+        first_vertex = d.amp.reacquire.waypoints[0]
+        assert math.copysign(1.0, first_vertex[1]) == -math.copysign(1.0, y)
+
+
+def test_declaration_can_come_from_a_flow_change_alone() -> None:
+    """The criterion is checked every cycle with the current flow, not only when a point is pushed."""
+    d = started(m_points=6, epsilon_m=4.0)
+    # Five points: near (-40, 0) three times, far down-flow (+x) twice; with the flow along +y none of the
+    # near points is among the three most up-flow ... until the flow turns to +x.
+    for pos in ((-40.0, 0.0), (20.0, -20.0), (-41.0, 1.0), (30.0, -25.0), (-40.5, -1.0)):
+        d.second(*pos, samples=(1.0,) + (0.0,) * 8, flow=(0.0, 0.1))
+        for _ in range(10):
+            d.second(0.0, 30.0, flow=(0.0, 0.1))
+    assert not [o for o in d.outputs if isinstance(o, Declaration)]
+    for _ in range(101):
+        d.second(0.0, 30.0, flow=(0.1, 0.0))
+    decl = [o for o in d.outputs if isinstance(o, Declaration)]
+    assert len(decl) == 1 and (decl[0].north, decl[0].east) == pytest.approx((-40.5, 0.0))
+
+
+def test_hand_back_at_exactly_the_relinquish_distance_is_not_yet() -> None:
+    d = started()
+    d.second(130.0, 0.0)
+    d.second(130.0, 0.0)  # exactly 30 m outside: Safety, not yet Mission A
+    assert d.commands()[-1].control == "amp" and d.commands()[-1].behavior == "safety"
+    d.second(130.01, 0.0)
+    d.second(130.01, 0.0)
+    assert d.commands()[-1].control == "mission_a"
 
 
 def test_find_plume_timeout_runs_without_a_flow_estimate() -> None:

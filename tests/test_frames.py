@@ -146,3 +146,10 @@ def test_distance_outside_and_contains() -> None:
     assert area.distance_outside(130.0, 0.0) == pytest.approx(30.0)
     assert area.distance_outside(103.0, 54.0) == pytest.approx(5.0)
     assert not area.contains(100.0001, 0.0)
+
+
+def test_an_oparea_across_the_antimeridian() -> None:
+    area, frame = oparea_from_latlon([[0, 179.9995], [0, -179.9995], [0.001, -179.9995], [0.001, 179.9995]])
+    assert abs(abs(frame.lon0) - 180.0) < 1e-6 and frame.lat0 == pytest.approx(0.0005, abs=1e-6)
+    assert (area.centre_north, area.centre_east) == pytest.approx((0.0, 0.0), abs=1e-3)
+    assert area.length == pytest.approx(111.3, abs=0.5)

@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import io
 import json
+import math
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -66,7 +67,29 @@ def _source_arg(text: str) -> tuple[float, float]:
         north, east = (float(v) for v in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not N,E (two numbers in metres, e.g. 43,-55)") from None
+    if not (math.isfinite(north) and math.isfinite(east)):
+        raise argparse.ArgumentTypeError(f"{text!r}: N and E must be finite numbers")
     return north, east
+
+
+def _seed_arg(text: str) -> int:
+    try:
+        seed = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if seed < 0:
+        raise argparse.ArgumentTypeError(f"{seed} is negative (seeds are whole numbers >= 0)")
+    return seed
+
+
+def _positive_arg(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
+    return value
 
 
 def _analyze(args: argparse.Namespace) -> int:
@@ -276,7 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME|FILE",
         help="a preset name (see 'plumetrace scenarios') or a scenario file (default: MSN008r1)",
     )
-    p.add_argument("--seed", type=int, default=0, help="random seed of the world (default: 0)")
+    p.add_argument("--seed", type=_seed_arg, default=0, help="random seed of the world, >= 0 (default: 0)")
     p.add_argument("--out", metavar="DIR", help="output directory (default: runs/SCENARIO-seedN)")
     p.add_argument("--force", action="store_true", help="replace an earlier run in DIR")
     p.add_argument(
@@ -325,8 +348,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("log", metavar="LOG", help="log file (.parquet or .csv)")
     p.add_argument("--out", required=True, metavar="FILE.gif|FILE.mp4", help="animation file to write")
-    p.add_argument("--step", type=float, metavar="S", help="simulated seconds per frame (default: at most 150 frames)")
-    p.add_argument("--fps", type=int, default=10, help="frames per second of the animation (default: 10)")
+    p.add_argument(
+        "--step", type=_positive_arg, metavar="S", help="simulated seconds per frame (default: at most 150 frames)"
+    )
+    p.add_argument(
+        "--fps",
+        type=lambda s: max(1, round(_positive_arg(s))),
+        default=10,
+        help="frames per second of the animation (default: 10)",
+    )
     p.add_argument("--no-filaments", action="store_true", help="do not re-simulate to draw the plume")
     p.add_argument("--force", action="store_true", help="replace an existing file")
     _add_log_options(p)

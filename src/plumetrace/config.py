@@ -26,6 +26,8 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError("file", str(p), "no such file") from None
     except IsADirectoryError:
         raise ConfigError("file", str(p), "is a directory, not a TOML file") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError("file", str(p), f"is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("file", str(p), f"not valid TOML ({exc})") from None
 

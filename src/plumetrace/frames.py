@@ -251,6 +251,8 @@ def oparea_from_latlon(
     mean of the corners, then the corners are re-expressed about it).
     """
     pts = _check_corner_list(corners_latlon)
+    lon_ref = pts[0][1]  # unwrap longitudes about the first corner, so an area across 180 deg averages right
+    pts = [(lat, lon_ref + wrap_deg(lon - lon_ref)) for lat, lon in pts]
     if origin_latlon is None:
         provisional = GeodeticFrame(sum(p[0] for p in pts) / 4.0, sum(p[1] for p in pts) / 4.0)
         rough = OpArea.from_corners([provisional.to_ne(*p) for p in pts])

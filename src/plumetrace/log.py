@@ -130,6 +130,12 @@ def read_log(path: str | Path) -> dict[str, Any]:
         raise ConfigError(
             "LOG", str(p), f"cannot be read as {'CSV' if p.suffix.lower() == '.csv' else 'Parquet'} ({exc})"
         ) from None
+    names = table.column_names
+    twice = sorted({c for c in names if names.count(c) > 1})
+    if twice:
+        raise ConfigError(f"column {twice[0]!r}", "(twice)", "each column may appear only once", str(p))
+    if table.num_rows == 0:
+        raise ConfigError("LOG", str(p), "has no rows")
     missing = [c for c in REQUIRED_COLUMNS if c not in table.column_names]
     if missing:
         raise ConfigError(
@@ -155,6 +161,27 @@ def read_log(path: str | Path) -> dict[str, Any]:
                     str(p),
                 )
             out[name] = values
+    if "declared_north" in out or "declared_east" in out:
+        dn = out.get("declared_north", np.full(len(out["t"]), np.nan))
+        de = out.get("declared_east", np.full(len(out["t"]), np.nan))
+        half = np.flatnonzero(np.isfinite(dn) != np.isfinite(de))
+        if half.size:
+            i = int(half[0])
+            raise ConfigError(
+                f"columns 'declared_north', 'declared_east', row {i + 1}",
+                [dn[i], de[i]],
+                "must be both filled or both empty",
+                str(p),
+            )
+        if "control" in out and np.isfinite(dn).any() and (out["control"] == "amp").any():
+            first_decl, first_amp = int(np.argmax(np.isfinite(dn))), int(np.argmax(out["control"] == "amp"))
+            if first_decl < first_amp:
+                raise ConfigError(
+                    f"column 'declared_north', row {first_decl + 1}",
+                    float(dn[first_decl]),
+                    f"the declaration comes before the AMP takes control (row {first_amp + 1})",
+                    str(p),
+                )
     backwards = np.flatnonzero(np.diff(out["t"]) < 0)
     if backwards.size:
         i = int(backwards[0]) + 1

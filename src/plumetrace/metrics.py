@@ -114,12 +114,11 @@ def mission_metrics(
     starts, ends = [first], []
     seen_detection = False
     for i in range(first, (i_decl if i_decl is not None else last) + 1):
-        if det[i]:
-            seen_detection = True
-        elif seen_detection and beh[i] == "find_plume" and i > first and beh[i - 1] != "find_plume":
+        if seen_detection and beh[i] == "find_plume" and i > first and beh[i - 1] != "find_plume":
             ends.append(i)
             starts.append(i)
             seen_detection = False
+        seen_detection = seen_detection or bool(det[i])
     ends.append(i_decl if i_decl is not None else -1)
 
     cycles = []

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import fields
 
+from plumetrace.frames import compass_deg
 from plumetrace.planner.behaviors.base import Blocked, Proposal
 from plumetrace.planner.behaviors.declare_source import DeclareSource
 from plumetrace.planner.behaviors.find_plume import FindPlume
@@ -40,6 +41,12 @@ from plumetrace.validation import is_finite
 
 #: More planning cycles than this falling due at once (a gap in the stream) are skipped, all but the last.
 MAX_CATCH_UP_CYCLES = 60
+#: Largest accepted |timestamp|, s (about 30 years): beyond it float time cannot resolve a planning period.
+MAX_TIME_S = 1e9
+#: Largest accepted water or vehicle velocity component, m/s (the paper's currents are 0.02-0.12 m/s).
+MAX_VELOCITY_MPS = 20.0
+#: A message this close to a cycle time counts as at it, s (so 9 Hz samples split 9 to a cycle, never 8 or 10).
+TIME_TOLERANCE_S = 1e-9
 
 
 class AdaptiveMissionPlanner:
@@ -82,10 +89,11 @@ class AdaptiveMissionPlanner:
             self._t_first = t
         self._last_t = t
         period = self.mission.params.planning_period_s
+        t_cmp = t + TIME_TOLERANCE_S
         last_due = math.floor((t - self._t_first) / period)  # the last cycle k with t_first + k * period <= t
-        while self._t_first + (last_due + 1) * period <= t:
+        while self._t_first + (last_due + 1) * period <= t_cmp:
             last_due += 1
-        while last_due >= self._cycle_index and self._t_first + last_due * period > t:
+        while last_due >= self._cycle_index and self._t_first + last_due * period > t_cmp:
             last_due -= 1
         skipped = 0
         if last_due - self._cycle_index + 1 > MAX_CATCH_UP_CYCLES:
@@ -110,6 +118,13 @@ class AdaptiveMissionPlanner:
                 return f"field {f.name!r} = {v!r} is not a number"
             elif v is not None and not is_finite(v):
                 return f"field {f.name!r} = {v!r} is not finite"
+        if abs(m.t) > MAX_TIME_S:
+            return f"timestamp {m.t} is out of range (|t| <= {MAX_TIME_S:g} s)"
+        speeds = (
+            [m.north, m.east] if isinstance(m, FlowReading) else [m.v_north, m.v_east] if isinstance(m, Nav) else []
+        )
+        if any(v is not None and abs(v) > MAX_VELOCITY_MPS for v in speeds):
+            return f"velocity component beyond {MAX_VELOCITY_MPS:g} m/s: {speeds}"
         if self._last_t is not None and m.t < self._last_t:
             return f"timestamp {m.t} is older than the last accepted one ({self._last_t})"
         if isinstance(m, Nav):
@@ -205,7 +220,7 @@ class AdaptiveMissionPlanner:
             notes.append(f"stream gap: {skipped} planning cycles skipped")
         return Command(
             t=t,
-            heading=heading % 360.0,
+            heading=compass_deg(heading),
             speed=self.mission.speed,
             altitude=self.mission.altitude,
             behavior=behavior,

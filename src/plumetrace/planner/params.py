@@ -69,7 +69,7 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
         doc="Find-Plume down-flow search offset from flow_dir",
     ),
     "d_leaf_m": ParamSpec(float, 0.0, INF, "m", lo_open=True, doc="cloverleaf leaf length"),
-    "n_re": ParamSpec(int, 0, INF, "", doc="cloverleaf repetitions before Find-Plume"),
+    "n_re": ParamSpec(int, 0, 100, "", doc="cloverleaf repetitions before Find-Plume"),
     "m_points": ParamSpec(int, 3, INF, "", doc="most recent last-detection points considered"),
     "epsilon_m": ParamSpec(float, 0.0, INF, "m", lo_open=True, doc="declaration box diagonal criterion"),
     "flow_average_s": ParamSpec(float, 0.0, INF, "s", lo_open=True, doc="flow averaging window"),
@@ -77,7 +77,7 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
     "arrive_radius_m": ParamSpec(float, 0.0, INF, "m", lo_open=True, doc="arrival radius of go-to-point goals"),
     "turning_radius_m": ParamSpec(float, 0.0, INF, "m", lo_open=True, doc="the vehicle's turning radius"),
     "find_timeout_s": ParamSpec(float, 0.0, INF, "s", lo_open=True, doc="Find-Plume timeout per activation"),
-    "planning_period_s": ParamSpec(float, 0.0, INF, "s", lo_open=True, doc="planning cycle period"),
+    "planning_period_s": ParamSpec(float, 0.05, 60.0, "s", doc="planning cycle period"),
 }
 
 

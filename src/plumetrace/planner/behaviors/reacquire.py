@@ -90,13 +90,6 @@ class Reacquire:
         if self.index >= len(self.waypoints):
             self.active = False
 
-    @property
-    def leaf(self) -> int | None:
-        """The leaf being flown (1, 2 or 3), for logs."""
-        if not self.active or self.waypoints is None:
-            return None
-        return (self.index % 9) // 3 + 1
-
     def propose(self, p: Percept) -> Proposal | Blocked | None:
         if not self.active:
             return None
