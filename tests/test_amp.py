@@ -420,3 +420,13 @@ def test_headings_in_the_papers_rotated_oparea() -> None:
         d.second(n, e)
     cmd = d.commands()[-1]
     assert cmd.behavior == "safety" and angle_close(cmd.heading, area.axis_bearing_deg + 180.0, 1e-6)
+
+
+def test_lambda_boundary_is_inclusive() -> None:
+    """lambda = 8 s and a detection sample at exactly t = 10: T - t_last <= 8 keeps Track-Out through T = 18."""
+    d = Driver(make_mission(lambda_s=8.0))
+    for s in range(21):
+        samples = (0.9,) + (0.0,) * 8 if s == 10 else (0.0,) * 9
+        d.second(0.0, 0.0, heading=180.0, samples=samples, flow=FLOW_N)
+    by_t = {round(c.t): c.behavior for c in d.commands()}
+    assert by_t[11] == "track_in" and by_t[18] == "track_out" and by_t[19] == "reacquire"

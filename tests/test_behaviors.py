@@ -219,3 +219,11 @@ def test_find_plume_timeout_counts_from_each_activation() -> None:
     assert not f.timed_out
     f.update(percept(0.0, 0.0, 0.0, t=22), engaged=True)
     assert f.timed_out
+
+
+def test_find_plume_ties_go_down_flow_and_toward_plus_y() -> None:
+    f = find()
+    p = percept(0.0, 0.0, 0.0)  # the centre: every sub-area equal
+    f.update(p, engaged=True)
+    assert (f.dtheta, f.eta_sign) == (60.0, 1)
+    assert f.propose(p).theta == pytest.approx(60.0)
