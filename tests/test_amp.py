@@ -430,3 +430,22 @@ def test_lambda_boundary_is_inclusive() -> None:
         d.second(0.0, 0.0, heading=180.0, samples=samples, flow=FLOW_N)
     by_t = {round(c.t): c.behavior for c in d.commands()}
     assert by_t[11] == "track_in" and by_t[18] == "track_out" and by_t[19] == "reacquire"
+
+
+def test_move_to_field_ends_for_good_at_the_first_plume_contact() -> None:
+    d = Driver(make_mission(start=(80.0, 0.0), n_re=0))
+    d.second(0.0, 0.0, flow=FLOW_N)
+    d.second(0.0, 0.0, samples=(1.0,) + (0.0,) * 8)  # dye on the way to the start
+    for _ in range(12):
+        d.second(0.0, 0.0)
+    behaviors = [c.behavior for c in d.commands()]
+    assert behaviors[0] == "move_to_field" and "track_in" in behaviors
+    assert behaviors[-1] == "find_plume"  # not back to Move-To-Field once the plume behaviors have run
+
+
+def test_safety_aims_inside_by_the_turning_radius() -> None:
+    d = started()
+    d.second(105.0, 49.0)
+    d.second(105.0, 49.0)  # beyond X_max near the Y_max corner: target (100 - 8, 50 - 8)
+    assert d.commands()[-1].behavior == "safety"
+    assert angle_close(d.commands()[-1].heading, math.degrees(math.atan2(42.0 - 49.0, 92.0 - 105.0)) % 360.0, 1e-9)
