@@ -178,8 +178,6 @@ def _scenarios(args: argparse.Namespace) -> int:
 
 
 def _compare_paper(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from plumetrace.compare import COMPARISON_HEADER, comparison_rows, run_all
     from plumetrace.paper import PAPER_RUNS
     from plumetrace.tables import render_markdown, render_text
@@ -187,10 +185,8 @@ def _compare_paper(args: argparse.Namespace) -> int:
     if args.seeds < 1:
         raise ConfigError("--seeds", args.seeds, "must be at least 1")
     presets = list(PAPER_RUNS)
-    with tqdm(
-        total=len(presets) * args.seeds, desc="missions", unit="mission", disable=None, leave=False, file=sys.stderr
-    ) as bar:
-        outcomes = run_all(presets, args.seeds, args.workers, progress=lambda n: bar.update(n - bar.n))
+    with progress_bar(len(presets) * args.seeds, "missions", unit="mission") as update:
+        outcomes = run_all(presets, args.seeds, args.workers, progress=update)
     render = render_markdown if args.markdown else render_text
     print(render(COMPARISON_HEADER, comparison_rows(outcomes)))
     print(
@@ -252,14 +248,14 @@ def clear_earlier_run(out: Path) -> None:
 
 
 @contextlib.contextmanager
-def progress_bar(total_s: float, label: str) -> Iterator[Callable[[float], None]]:
-    """A tqdm bar over simulated seconds on stderr (shown only on a terminal)."""
+def progress_bar(total: float, label: str, unit: str = "sim s") -> Iterator[Callable[[float], None]]:
+    """A tqdm bar on stderr (shown only on a terminal); the callback takes the amount done so far."""
     from tqdm import tqdm
 
-    with tqdm(total=round(total_s), desc=label, unit="sim s", disable=None, leave=False, file=sys.stderr) as bar:
+    with tqdm(total=round(total), desc=label, unit=unit, disable=None, leave=False, file=sys.stderr) as bar:
 
-        def update(t: float) -> None:
-            bar.update(max(0, round(t) - bar.n))
+        def update(done: float) -> None:
+            bar.update(max(0, round(done) - bar.n))
 
         yield update
 

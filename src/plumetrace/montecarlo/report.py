@@ -14,7 +14,6 @@ Figures (PNG, in the output directory):
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +23,7 @@ from plumetrace import __version__
 from plumetrace.montecarlo.experiment import Experiment, Point
 from plumetrace.montecarlo.stats import METRICS, PointSummary, Rate, Spread, paired_against, spread, summarize_rows
 from plumetrace.montecarlo.store import atomic_write
+from plumetrace.tables import render_markdown
 
 RATE_STYLE = {"declared": ("#1f77b4", "o"), "correct": ("#2ca02c", "s"), "false": ("#d62728", "^")}
 TIME_STYLE = {"T_total": "#000000", "T_D": "#9467bd", "T_T": "#d62728", "T_F": "#1f77b4"}
@@ -83,12 +83,6 @@ def _paired(s: PointSummary) -> str:
     return f"{100 * d['diff']:+.0f} pp ({d['b']}+/{d['c']}-), p = {d['p']:.2g}"
 
 
-def _table(header: Sequence[str], rows: list[list[str]]) -> list[str]:
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return lines
-
-
 def summary_markdown(
     experiment: Experiment, rows: list[dict[str, Any]], summaries: list[PointSummary], figures: list[Path]
 ) -> str:
@@ -146,7 +140,7 @@ def summary_markdown(
         row += [_pct(s.false), _spread(s.error_m, 1), _spread(s.along_m, 1)]
         row += [_paired(s)] if paired else []
         body.append(row)
-    lines += _table(header, body)
+    lines += render_markdown(header, body).splitlines()
     if paired:
         lines += [
             "",
@@ -169,14 +163,14 @@ def summary_markdown(
         + [_spread(s.td_share, 0, 100.0, "%")]
         for s in summaries
     ]
-    lines += _table(header, body)
+    lines += render_markdown(header, body).splitlines()
     lines += ["", "## Distances (final search cycle), m", "", "Median [quartiles] (count).", ""]
     header = [*(["scenario"] if many else []), "point", "D0", "D1", "D2", "D3"]
     body = [
         [*([s.scenario] if many else []), s.label] + [_spread(s.metrics[m]) for m in ("D0", "D1", "D2", "D3")]
         for s in summaries
     ]
-    lines += _table(header, body)
+    lines += render_markdown(header, body).splitlines()
     if figures:
         lines += ["", "## Figures", ""]
         lines += [f"![{f.stem}]({f.name})" for f in figures]
