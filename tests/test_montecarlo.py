@@ -359,7 +359,7 @@ def test_draws_outside_are_redrawn_then_clipped() -> None:
 
 
 # -- rows and statistics -----------------------------------------------------------------------------------------
-def _fake_result(error: float | None) -> SimpleNamespace:
+def _fake_result(error: float | None, frame_offset: tuple[float, float] = (0.0, 0.0)) -> SimpleNamespace:
     cycle = Cycle(0.0, 10.0, 20.0, 50.0, 10.0, 10.0, 30.0, 50.0, 15.0, 20.0, 40.0, 60.0, 4 / 3, 1 / 3, True)
     declaration = None if error is None else Declaration(t=50.0, north=43.0 + error, east=-55.0)
     metrics = MissionMetrics(
@@ -373,6 +373,8 @@ def _fake_result(error: float | None) -> SimpleNamespace:
         handback_reason="home reached",
         sim_s=60.0,
         wall_s=0.1,
+        frame_offset=frame_offset,
+        confirmed=None,
         columns={
             "control": ["mission_a", "amp", "amp", "amp", "mission_a"],
             "north": [0.0, 0.0, 3.0, 3.0, 9.0],
@@ -392,6 +394,19 @@ def test_a_row_says_declared_correct_or_false(tmp_path, error, declared, correct
     assert (row["T_D"], row["D3"], row["cycles"], row["status"]) == (30.0, 60.0, 1, "ok")
     assert row["distance_m"] == pytest.approx(9.0)  # 5 m + 4 m flown while control = amp
     assert row["strategy"] == "amp"
+
+
+@pytest.mark.parametrize(("frame", "correct"), [("navigated", True), ("true", False)])
+def test_success_is_judged_in_the_chosen_frame(tmp_path, frame, correct) -> None:
+    # declared 25 m north of the true source in a frame shifted 12 m north and 5 m east: the planner's own
+    # error is hypot(25 - 12, 0 - 5) = 13.93 m, within 20 m; as surveyed, 25 m, beyond it
+    text = EXPERIMENT.replace("success_radius_m = 20.0", f'success_radius_m = 20.0\nsuccess_frame = "{frame}"')
+    e = load_experiment(write_experiment(tmp_path, text))
+    row = result_row(make_task(e, e.missions()[0]), _fake_result(25.0, (12.0, 5.0)))  # type: ignore[arg-type]
+    assert row["error_m"] == pytest.approx(25.0)
+    assert row["error_nav_m"] == pytest.approx(math.hypot(13.0, 5.0))
+    assert (row["frame_offset_north"], row["frame_offset_east"]) == (12.0, 5.0)
+    assert (row["correct"], row["false_declaration"]) == (correct, not correct)
 
 
 def test_wilson_interval_and_mcnemar() -> None:

@@ -66,13 +66,21 @@ def test_paired_strategy_statistics_hand_values() -> None:
 
 def test_the_summary_has_a_strategy_table(tmp_path) -> None:
     e = load_experiment(write_experiment(tmp_path, GRID.format(strategies='["amp", "infotaxis"]')))
-    rows = AMP + [{**r, "strategy": "infotaxis"} for r in BAYES]
+    nav_errors = [4.0, 8.0, 30.0, 6.0]  # the navigated-frame errors judged by default; error_m is ignored
+    verdicts = [True, False, None, True]  # two checks confirmed of the three flown
+    bayes = [
+        {**r, "strategy": "infotaxis", "error_nav_m": err, "error_m": 100.0, "confirmed": v}
+        for r, err, v in zip(BAYES, nav_errors, verdicts, strict=True)
+    ]
+    rows = AMP + bayes
     text = "\n".join(strategy_markdown(e, rows))
     assert "## Strategies" in text
     amp_line = next(line for line in text.splitlines() if line.startswith("| amp |"))
     info_line = next(line for line in text.splitlines() if line.startswith("| infotaxis |"))
     assert "75% (30-95)" in amp_line  # 3 of 4 declared, Wilson 95 %
     assert "+25 pp (1+/0-), p = 1" in info_line and "-100 s (2 faster/1 slower), p = 1" in info_line
+    assert "7.0 [5.5, 13.5] (4)" in info_line  # median and numpy quartiles of 4, 6, 8, 30
+    assert "2 of 3 confirmed" in info_line and "| - |" in amp_line
 
 
 def test_a_strategy_experiment_runs_and_records_each_missions_strategy(tmp_path) -> None:

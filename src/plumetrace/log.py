@@ -26,7 +26,9 @@ A simulated run writes one row per 9 Hz sensor tick. Columns (units in brackets)
 Parquet files carry the run's metadata as JSON under the key ``plumetrace``: ``scenario``, ``seed``, ``status``,
 ``message``, ``source`` (true, N-E m), ``oparea_corners_ne``, ``threshold``, ``handback_reason``, ``scenario_toml``
 (the scenario file as written), ``counters`` (navigation fixes, filaments released, planner rejections),
-``warm_start`` (the planner listened from launch) and ``strategy`` (the planner's, ``null``: the mission's).
+``warm_start`` (the planner listened from launch), ``strategy`` (the planner's, ``null``: the mission's) and
+``frame_offset_ne`` (the navigated frame's shift against the truth in this run, N-E m) and ``confirmed`` (the
+verdict of a strategy's check of its declaration, such as amp-bayes's fly-by; ``null``: none flown).
 """
 
 from __future__ import annotations

@@ -50,6 +50,9 @@ class Backseat(Protocol):
     @property
     def counters(self) -> dict[str, int]: ...
 
+    @property
+    def confirmed(self) -> bool | None: ...
+
 
 @dataclass
 class SimResult:
@@ -68,6 +71,11 @@ class SimResult:
     counters: dict[str, int] = field(default_factory=dict)
     warm_start: bool = False
     strategy: str | None = None
+    confirmed: bool | None = None
+    """The strategy's check of its declaration (amp-bayes's fly-by): confirmed, refuted, or None (none flown)."""
+    frame_offset: tuple[float, float] = (0.0, 0.0)
+    """(north, east) m: the navigated frame's shift against the truth in this run (the scenario's offset plus
+    its per-run jitter); the true source in the planner's frame is ``source + frame_offset``."""
 
     @property
     def declared(self) -> bool:
@@ -88,6 +96,8 @@ class SimResult:
             "counters": self.counters,
             "warm_start": self.warm_start,
             "strategy": self.strategy,
+            "frame_offset_ne": list(self.frame_offset),
+            "confirmed": self.confirmed,
         }
 
     def table(self) -> pa.Table:
@@ -172,6 +182,8 @@ def simulate(
         counters=counters,
         warm_start=warm_start,
         strategy=strategy,
+        confirmed=planner.confirmed,
+        frame_offset=world.navigation.frame_offset,
     )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 from pathlib import Path
 from typing import Any, TextIO
@@ -91,6 +92,13 @@ def print_summary(result: SimResult, paths: dict[str, Path], out: TextIO) -> Non
             f"N {s.world.source[0]:.1f}, E {s.world.source[1]:.1f}: error {dist:.1f} m (dN {dn:+.1f}, dE {de:+.1f})",
             file=out,
         )
+        on, oe = result.frame_offset
+        if on or oe:
+            print(
+                f"  navigated frame shifted dN {on:+.1f}, dE {oe:+.1f} m against the truth: the planner's own error "
+                f"{math.hypot(dn - on, de - oe):.1f} m",
+                file=out,
+            )
     else:
         print("  no source declaration", file=out)
     for i, c in enumerate(result.metrics.cycles, start=1):

@@ -4,8 +4,11 @@
     ``name`` (required); ``seeds`` missions per experiment point (required, >= 1); ``first_seed`` (default 0:
     seeds ``first_seed .. first_seed + seeds - 1``); ``scenarios`` presets or scenario files, relative to the
     experiment file (default ``["MSN008r1"]``); ``success_radius_m`` a declaration within this distance of the
-    true source is correct (default 20 m); ``design`` ``"grid"`` (the cartesian product of the ``[grid]`` lists,
-    default) or ``"one-at-a-time"`` (each list swept alone, the other keys at the scenario's own values);
+    true source is correct (default 20 m), judged in ``success_frame`` ``"navigated"`` (default: against the true
+    source shifted by the run's navigation-frame offset, the planner's own error, which no strategy can correct
+    for a mis-surveyed transponder net) or ``"true"`` (against the surveyed source); ``design`` ``"grid"`` (the
+    cartesian product of the ``[grid]`` lists, default) or ``"one-at-a-time"`` (each list swept alone, the other
+    keys at the scenario's own values);
     ``common_worlds`` (default true: every experiment point flies the same randomised worlds, see
     :mod:`plumetrace.montecarlo.draws`).
 ``[randomize]``
@@ -43,6 +46,8 @@ from plumetrace.scenario import DEFAULT_SCENARIO, SCENARIO_DIR, Scenario, load_s
 #: Identifies the experiment-file format and the derivation of mission seeds; part of every fingerprint.
 FORMAT = "plumetrace-experiment/1"
 DESIGNS = ("grid", "one-at-a-time")
+SUCCESS_FRAMES = ("navigated", "true")
+"""Where ``success_radius_m`` is measured: in the navigated frame (the planner's error) or the true one."""
 #: The largest number of missions one experiment may define (a typo guard: 10 million).
 MAX_MISSIONS = 10_000_000
 
@@ -122,6 +127,7 @@ class Experiment:
     seeds: tuple[int, ...]
     scenarios: tuple[Scenario, ...]
     success_radius_m: float = 20.0
+    success_frame: str = "navigated"
     design: str = "grid"
     common_worlds: bool = True
     randomize: Randomize = field(default_factory=Randomize)
@@ -181,6 +187,7 @@ class Experiment:
         """SHA-256 of everything that determines a single mission's result row.
 
         Included: the format, each scenario's name and file text, ``[randomize]``, ``success_radius_m``,
+        ``success_frame``,
         ``common_worlds`` and the grid's key names. Not included: ``name``, ``seeds``, ``first_seed``, ``design``
         and the grid's values, which only say WHICH missions exist, so an experiment can be extended (more seeds,
         more values) in the same output directory.
@@ -190,6 +197,7 @@ class Experiment:
             "scenarios": sorted([s.name, s.text] for s in self.scenarios),
             "randomize": dataclasses.asdict(self.randomize),
             "success_radius_m": self.success_radius_m,
+            "success_frame": self.success_frame,
             "common_worlds": self.common_worlds,
             "grid_keys": sorted(self.grid_keys),
         }
@@ -202,6 +210,7 @@ class Experiment:
             "seeds": [self.seeds[0], self.seeds[-1]] if self.seeds else [],
             "scenarios": [s.name for s in self.scenarios],
             "success_radius_m": self.success_radius_m,
+            "success_frame": self.success_frame,
             "design": self.design,
             "common_worlds": self.common_worlds,
             "randomize": dataclasses.asdict(self.randomize),
@@ -230,6 +239,7 @@ def experiment_from_dict(
     first_seed = e.integer("first_seed", 0, lo=0, hi=2**62)
     scenarios = _scenarios(e, base_dir or Path("."))
     success_radius_m = e.number("success_radius_m", 20.0, lo=0.0, lo_open=True, hi=1e5, unit="m")
+    success_frame = e.string("success_frame", "navigated", choices=SUCCESS_FRAMES)
     design = e.string("design", "grid", choices=DESIGNS)
     common_worlds = e.boolean("common_worlds", True)
     e.finish()
@@ -241,6 +251,7 @@ def experiment_from_dict(
         seeds=tuple(range(first_seed, first_seed + n_seeds)),
         scenarios=tuple(scenarios),
         success_radius_m=success_radius_m,
+        success_frame=success_frame,
         design=design,
         common_worlds=common_worlds,
         randomize=randomize,

@@ -40,7 +40,13 @@ class RunReport:
 def make_task(experiment: Experiment, key: MissionKey) -> MissionTask:
     """The task of one mission: its scenario with the point and the draws applied."""
     scenario, draws = mission_world(experiment, key)
-    return MissionTask(key=key, scenario=scenario, draws=draws, success_radius_m=experiment.success_radius_m)
+    return MissionTask(
+        key=key,
+        scenario=scenario,
+        draws=draws,
+        success_radius_m=experiment.success_radius_m,
+        success_frame=experiment.success_frame,
+    )
 
 
 def run_experiment(

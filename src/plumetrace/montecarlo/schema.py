@@ -23,9 +23,22 @@ COLUMNS: dict[str, tuple[pa.DataType, str]] = {
     "error_text": (pa.string(), "why the mission failed ('Type: message'); null when ok"),
     "sim_status": (pa.string(), "how the simulation ended: rendezvous, duration, lost, blew_up; null on error"),
     "declared": (pa.bool_(), "the AMP declared a source"),
-    "correct": (pa.bool_(), "declared within success_radius_m of the true source"),
+    "correct": (
+        pa.bool_(),
+        "declared within success_radius_m of the true source (error_nav_m or error_m: success_frame)",
+    ),
     "false_declaration": (pa.bool_(), "declared, but not within success_radius_m of the true source"),
     "error_m": (pa.float64(), "distance from the declared to the true source [m]"),
+    "error_nav_m": (
+        pa.float64(),
+        "the same in the navigated frame: to the true source shifted by the frame offset [m]",
+    ),
+    "frame_offset_north": (pa.float64(), "the navigated frame's shift against the truth in this run, north [m]"),
+    "frame_offset_east": (pa.float64(), "the navigated frame's shift against the truth in this run, east [m]"),
+    "confirmed": (
+        pa.bool_(),
+        "the strategy's check of its declaration (amp-bayes's fly-by) confirmed it; null: none flown",
+    ),
     "declared_north": (pa.float64(), "declared source, north [m]"),
     "declared_east": (pa.float64(), "declared source, east [m]"),
     "declared_t": (pa.float64(), "mission time of the declaration [s]"),

@@ -111,9 +111,14 @@ class PointSummary:
 
 
 def summarize_rows(
-    scenario: str, label: str, values: dict[str, Any], varied: str | None, rows: list[dict[str, Any]]
+    scenario: str,
+    label: str,
+    values: dict[str, Any],
+    varied: str | None,
+    rows: list[dict[str, Any]],
+    frame: str = "navigated",
 ) -> PointSummary:
-    """The statistics of the rows of one experiment point."""
+    """The statistics of the rows of one experiment point; errors in ``frame`` (``"navigated"`` or ``"true"``)."""
     ok = [r for r in rows if r.get("status") == "ok"]
     n = len(ok)
     shares = [r["T_D"] / r["T_total"] for r in ok if r.get("T_D") is not None and r.get("T_total") not in (None, 0.0)]
@@ -127,17 +132,18 @@ def summarize_rows(
         declared=Rate(sum(1 for r in ok if r.get("declared")), n),
         correct=Rate(sum(1 for r in ok if r.get("correct")), n),
         false=Rate(sum(1 for r in ok if r.get("false_declaration")), n),
-        error_m=spread([r.get("error_m") for r in ok]),
-        along_m=spread([along_flow_offset(r) for r in ok]),
+        error_m=spread([r.get("error_nav_m" if frame == "navigated" else "error_m") for r in ok]),
+        along_m=spread([along_flow_offset(r, frame) for r in ok]),
         metrics={m: spread([r.get(m) for r in ok]) for m in METRICS},
         td_share=spread(shares),
     )
 
 
-def along_flow_offset(row: dict[str, Any]) -> float | None:
+def along_flow_offset(row: dict[str, Any], frame: str = "true") -> float | None:
     """How far down-flow of the true source the declaration lies, m (negative: up-flow); None if undeclared.
 
-    The projection of (declared - source) on the unit vector of the mission's mean flow direction (toward).
+    The projection of (declared - source) on the unit vector of the mission's mean flow direction (toward);
+    with ``frame="navigated"`` the source is first shifted by the run's frame offset (the planner's own error).
     A source on the bottom is detected at the vehicle's altitude only some distance down-flow, so a positive
     offset is expected (paper Section V)."""
     keys = ("declared_north", "declared_east", "source_north", "source_east", "flow_direction_deg")
@@ -145,6 +151,8 @@ def along_flow_offset(row: dict[str, Any]) -> float | None:
         return None
     a = math.radians(row["flow_direction_deg"])
     dn, de = row["declared_north"] - row["source_north"], row["declared_east"] - row["source_east"]
+    if frame == "navigated":
+        dn, de = dn - (row.get("frame_offset_north") or 0.0), de - (row.get("frame_offset_east") or 0.0)
     return float(dn * math.cos(a) + de * math.sin(a))
 
 

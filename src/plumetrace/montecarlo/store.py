@@ -156,7 +156,7 @@ def _check_rows(experiment: Experiment, rows: dict[str, dict[str, Any]]) -> tupl
         if key is None:
             continue
         scenario, draws = mission_world(experiment, key)
-        expected = base_row(MissionTask(key, scenario, draws, experiment.success_radius_m))
+        expected = base_row(MissionTask(key, scenario, draws, experiment.success_radius_m, experiment.success_frame))
         differ = [c for c, v in expected.items() if row.get(c) != v]
         if differ:
             return matched, f"mission {mission_id} ({key.point.label}, seed {key.seed}) has another {differ[0]}"

@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 import traceback
 from dataclasses import dataclass
@@ -31,6 +32,7 @@ class MissionTask:
     scenario: Scenario
     draws: Draws
     success_radius_m: float
+    success_frame: str = "navigated"
 
     @property
     def mission_id(self) -> str:
@@ -68,8 +70,12 @@ def result_row(task: MissionTask, result: SimResult) -> dict[str, Any]:
     row = base_row(task)
     m = result.metrics
     error_m = m.error[2] if m.error is not None else None
+    error_nav_m = None
+    if m.error is not None:
+        error_nav_m = math.hypot(m.error[0] - result.frame_offset[0], m.error[1] - result.frame_offset[1])
     declared = result.declaration is not None
-    correct = declared and error_m is not None and error_m <= task.success_radius_m
+    judged = error_nav_m if task.success_frame == "navigated" else error_m
+    correct = declared and judged is not None and judged <= task.success_radius_m
     last = m.cycles[-1] if m.cycles else None
     row.update(
         status="ok",
@@ -79,6 +85,10 @@ def result_row(task: MissionTask, result: SimResult) -> dict[str, Any]:
         correct=correct,
         false_declaration=declared and not correct,
         error_m=error_m,
+        error_nav_m=error_nav_m,
+        frame_offset_north=result.frame_offset[0],
+        frame_offset_east=result.frame_offset[1],
+        confirmed=result.confirmed,
         declared_north=None if result.declaration is None else result.declaration.north,
         declared_east=None if result.declaration is None else result.declaration.east,
         declared_t=None if result.declaration is None else result.declaration.t,

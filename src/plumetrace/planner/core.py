@@ -103,6 +103,12 @@ class Planner:
         return self.mission.oparea.vector_to_ne(*self.percept.flow)
 
     @property
+    def confirmed(self) -> bool | None:
+        """The verdict of the strategy's own check of its declaration (amp-bayes's fly-by), once flown; else None."""
+        verdict = getattr(self.strategy, "confirmed", None)
+        return None if verdict is None else bool(verdict)
+
+    @property
     def behaviors(self) -> tuple[str, ...]:
         """Every behavior name a command of this planner may carry (the strategy's, then the core's)."""
         return (*self.strategy.behaviors, *CORE_BEHAVIORS)

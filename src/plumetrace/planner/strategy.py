@@ -52,6 +52,8 @@ class Strategy(Protocol):
 
     # Optional: ``holds_goal() -> bool``, True while the strategy, having declared, flies a manoeuvre of its own
     # (amp-bayes's fly-by); the core's Go-To-Goal waits for it (:func:`plumetrace.planner.core.holds_goal`).
+    # Optional: ``confirmed: bool | None``, the verdict of that manoeuvre once flown (``None`` before, or for a
+    # strategy without one), read through :attr:`plumetrace.planner.core.Planner.confirmed`.
 
 
 class StrategyClass(Protocol):
