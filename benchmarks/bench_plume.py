@@ -6,8 +6,8 @@ Prints the machine (CPU model, Python, NumPy, numba) and the configuration, then
 repeats of:
 
 - compile: first import of the kernels with an empty numba cache (compile + write), then with the cache;
-- filament updates per second: the update kernel alone (normals drawn beforehand) and a whole
-  ``FilamentPlume.step`` (Poisson release, bulk normals from the Generator, kernel), at about 1e4 and 1e5
+- filament updates per second: the update kernel alone (its normals included) and a whole
+  ``FilamentPlume.step`` (Poisson release and kernel), at about 1e4 and 1e5
   live filaments (steady plumes releasing n / 1000 filaments per second into a 100 m long domain);
 - point queries per second: 10,800 scalar ``concentration_at`` calls (9 Hz for 1200 s) at points inside the
   plume, with 1,000 and 10,000 live filaments, with the cell list already built and with it rebuilt once
@@ -109,19 +109,16 @@ def steady_plume(n_live: int) -> tuple[FilamentPlume, UniformFlow]:
 def bench_update_kernel(n_live: int, repeats: int) -> float:
     plume, flow = steady_plume(n_live)
     n = plume.n_filaments
-    fields = [getattr(plume, k)[:n].copy() for k in ("_north", "_east", "_z", "_age")]
-    out = [np.empty(n) for _ in range(3)]
-    xi = np.random.default_rng(0).standard_normal(3 * n)
+    fields = [getattr(plume, k)[:n].copy() for k in ("_north", "_east", "_z", "_age", "_id")]
     g = flow.grid()
     steps = max(1, int(2e6 // n))
 
     def run() -> None:
-        north, east, z, age = (f.copy() for f in fields)
-        for _ in range(steps):
+        north, east, z, age, ids = (f.copy() for f in fields)
+        for s in range(steps):
             _kernels.update_filaments(
-                n, north, east, z, age, out[0], out[1], out[2], xi, 1e-3, plume.sigma_h, plume.kz, plume.r0**2,
-                plume.gamma, 1.0, 0.0, plume.cutoff_level, math.inf, -1e9, 1e9, -1e9, 1e9,
-                g.north0, g.east0, g.d_north, g.d_east, g.v_north, g.v_east,
+                n, north, east, z, age, ids, s, 1e-3, plume.sigma_h, plume.kz, plume.r0**2, plume.gamma, 1.0, 0.0,
+                math.inf, -1e9, 1e9, -1e9, 1e9, g.north0, g.east0, g.d_north, g.d_east, g.v_north, g.v_east,
             )  # fmt: skip
 
     run()
@@ -239,10 +236,7 @@ def main() -> None:
     for n in (10_000, 100_000):
         k = bench_update_kernel(n, rep)
         s, n_end = bench_plume_step(n, rep)
-        print(
-            f"filament updates/s at ~{n:>7,} live: kernel {k:,.3g}, "
-            f"whole step with release + RNG {s:,.3g} (n={n_end:,})"
-        )
+        print(f"filament updates/s at ~{n:>7,} live: kernel {k:,.3g}, whole step with release {s:,.3g} (n={n_end:,})")
     for n in (1_000, 10_000):
         sc, rb, vec, n_live = bench_queries(n, rep)
         print(

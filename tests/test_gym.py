@@ -96,7 +96,7 @@ def test_the_amp_as_a_policy_reproduces_simulate(warm_start: bool) -> None:
     scenario = load_scenario("MSN008r1").replace(warm_start=warm_start)
     run = simulate(scenario, 0)
     cycle = run.metrics.cycles[-1]
-    env = pg.PlumeTracingEnv(scenario)
+    env = pg.PlumeTracingEnv(scenario, time_limit_s=scenario.duration_s)  # never truncated before the run ends
     t_reset = env.reset(seed=0)[1]["t"]
     episode = pg.run_episode(env, pg.PlannerPolicy(env), seed=0)
     assert episode.declared and run.declared

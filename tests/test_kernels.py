@@ -7,7 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from plumetrace.world import _cells as cells
 from plumetrace.world import _kernels as kernels
+from plumetrace.world import _stream
 
 CUTOFF_LEVEL = 1e-7  # sensor units
 
@@ -51,60 +53,71 @@ def test_interpolation_matches_reference(seed: int) -> None:
     np.testing.assert_allclose(out_e, ref_e, rtol=1e-13, atol=1e-16)
 
 
+def stream_normals(step_key: int, ids: np.ndarray) -> np.ndarray:
+    """Filament ``ids[k]``'s three normals at the step of ``step_key`` (rows: north, east, vertical)."""
+    keys = [_stream.mix(step_key, int(i)) for i in ids]
+    return np.array([[_stream.normal(key, j, 3) for key in keys] for j in range(3)])
+
+
 @pytest.mark.parametrize("seed", range(3))
 def test_filament_update_matches_reference(seed: int) -> None:
     rng = np.random.default_rng(seed)
     n, cap = 3000, 3500
     grid = random_grid(rng)
-    north = np.zeros(cap)
-    east = np.zeros(cap)
-    z = np.zeros(cap)
-    age = np.zeros(cap)
+    north, east, z, age = (np.zeros(cap) for _ in range(4))
+    ids = np.zeros(cap, dtype=np.int64)
     north[:n] = rng.uniform(-40.0, 40.0, n)
     east[:n] = rng.uniform(5.0, 60.0, n)
     z[:n] = rng.uniform(0.0, 4.0, n)
     age[:n] = rng.uniform(0.0, 3000.0, n)
-    xi = rng.standard_normal(3 * n)
+    ids[:n] = rng.permutation(10 * n)[:n]
+    step_key = 0x1234_5678_9ABC_DEF0 + seed
     dt, sigma_h, kz, r0_sq, gamma, amp, floor, top = 0.7, 0.3, 0.2, 0.01, 2.5e-3, 0.05, 0.02, 3.0
     box = (-35.0, 35.0, 10.0, 55.0)
-    s0 = (north[:n].copy(), east[:n].copy(), z[:n].copy(), age[:n].copy())
-    inv, peak, cut2 = np.empty(cap), np.empty(cap), np.empty(cap)
+    s0 = (north[:n].copy(), east[:n].copy(), z[:n].copy(), age[:n].copy(), ids[:n].copy())
     live = kernels.update_filaments(
-        n, north, east, z, age, inv, peak, cut2, xi, dt, sigma_h, kz, r0_sq, gamma, amp, floor, CUTOFF_LEVEL, top,
-        *box, *grid,
-    )  # fmt: skip
+        n, north, east, z, age, ids, step_key, dt, sigma_h, kz, r0_sq, gamma, amp, floor, top, *box, *grid
+    )
 
     # reference
+    xi = stream_normals(step_key, s0[4])
     un, ve = ref_interp(s0[0], s0[1], grid)
-    rn = s0[0] + un * dt + sigma_h * math.sqrt(dt) * xi[:n]
-    re = s0[1] + ve * dt + sigma_h * math.sqrt(dt) * xi[n : 2 * n]
-    rz = np.abs(s0[2] + math.sqrt(2 * kz * dt) * xi[2 * n :])
+    rn = s0[0] + un * dt + sigma_h * math.sqrt(dt) * xi[0]
+    re = s0[1] + ve * dt + sigma_h * math.sqrt(dt) * xi[1]
+    rz = np.abs(s0[2] + math.sqrt(2 * kz * dt) * xi[2])
     rz = np.where(rz > top, 2 * top - rz, rz)
     ra = s0[3] + dt
-    r2 = r0_sq + gamma * ra
-    rp = amp / r2**1.5
+    rp = amp / (r0_sq + gamma * ra) ** 1.5
     keep = (rp >= floor) & (rn >= box[0]) & (rn <= box[1]) & (re >= box[2]) & (re <= box[3])
     assert 0 < keep.sum() < n  # both removal causes and survivors are exercised
     assert (rp < floor).any() and ((rn < box[0]) | (re > box[3])).any()
     assert live == keep.sum()
-    for got, want in ((north, rn), (east, re), (z, rz), (age, ra), (inv, 0.5 / r2), (peak, rp)):
+    for got, want in ((north, rn), (east, re), (z, rz), (age, ra)):
         np.testing.assert_allclose(got[:live], want[keep], rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(cut2[:live], (2 * r2 * np.log(rp / CUTOFF_LEVEL))[keep], rtol=1e-12)
+    np.testing.assert_array_equal(ids[:live], s0[4][keep])  # the survivors keep their order and ids
     assert np.all(z[:live] >= 0.0) and np.all(z[:live] <= top)
 
 
+R0_SQ, GAMMA, AMP = 0.0025, 1e-3, 5e-5  # m^2, m^2/s, sensor units m^3: peaks from about 1 down below 1e-7
+NORTH0, EAST0 = -60.0, -10.0  # the cell lattice's corner, m
+
+
+def derived(age: np.ndarray) -> dict[str, np.ndarray]:
+    """1/(2 R^2), peak and cut2 of filaments of these ages, written out (0 cut2: no contribution anywhere)."""
+    r2 = R0_SQ + GAMMA * age
+    peak = AMP / r2**1.5
+    cut2 = np.where(peak > CUTOFF_LEVEL, 2 * r2 * np.log(np.maximum(peak, CUTOFF_LEVEL) / CUTOFF_LEVEL), 0.0)
+    return {"inv_2r2": 0.5 / r2, "peak": peak, "cut2": cut2}
+
+
 def random_filaments(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
-    radius = rng.uniform(0.05, 2.0, n)
-    peak = np.exp(rng.uniform(np.log(1e-8), np.log(1e3), n))  # some below the cut-off level
+    age = np.exp(rng.uniform(0.0, np.log(1.2e5), n))  # radius 0.06-11 m; the oldest below the cut-off level
     f = {
         "north": rng.uniform(-50.0, 50.0, n),
         "east": rng.uniform(0.0, 30.0, n),
         "z": rng.uniform(0.0, 5.0, n),
-        "inv_2r2": 0.5 / radius**2,
-        "peak": peak,
-        "cut2": np.where(
-            peak > CUTOFF_LEVEL, 2 * radius**2 * np.log(np.maximum(peak, CUTOFF_LEVEL) / CUTOFF_LEVEL), 0.0
-        ),
+        "age": age,
+        **derived(age),
     }
     # clusters: many filaments in one cell
     f["north"][: n // 4] = rng.normal(10.0, 0.5, n // 4)
@@ -113,11 +126,11 @@ def random_filaments(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
 
 
 def cell_buffers(n: int, min_cell: float, max_cells: int | None = None) -> dict[str, np.ndarray]:
-    """Buffers for :func:`kernels.build_cells` over the filaments' region (north -50..50, east 0..30)."""
+    """Buffers for :func:`cells.build_cells` over the filaments' region (north -60..50, east -10..30)."""
     if max_cells is None:
-        max_cells = (math.ceil(100.0 / min_cell) + 1) * (math.ceil(30.0 / min_cell) + 1)
+        max_cells = (math.ceil(110.0 / min_cell) + 1) * (math.ceil(40.0 / min_cell) + 1)
     return {
-        "meta": np.zeros(5),
+        "meta": np.zeros(8),
         "start": np.zeros(max_cells + 1, dtype=np.int64),
         "cell_of": np.zeros(max(n, 1), dtype=np.int64),
         "box": np.empty((max_cells, 3)),
@@ -125,34 +138,25 @@ def cell_buffers(n: int, min_cell: float, max_cells: int | None = None) -> dict[
     }
 
 
-KEYS = ("north", "east", "z", "inv_2r2", "peak", "cut2")
-
-
 def build(f: dict[str, np.ndarray], min_cell: float, max_cells: int | None = None) -> dict[str, np.ndarray]:
     n = f["north"].size
     b = cell_buffers(n, min_cell, max_cells)
-    kernels.build_cells(
-        n, *(np.ascontiguousarray(f[k]) for k in KEYS), min_cell, b["meta"], b["start"], b["cell_of"], b["box"],
-        b["table"],
+    cells.build_cells(
+        n, *(np.ascontiguousarray(f[k]) for k in ("north", "east", "z", "age")), R0_SQ, GAMMA, AMP, CUTOFF_LEVEL,
+        NORTH0, EAST0, min_cell, b["meta"], b["start"], b["cell_of"], b["box"], b["table"],
     )  # fmt: skip
     return b
 
 
 def binned_query(
-    f: dict[str, np.ndarray],
-    pn: np.ndarray,
-    pe: np.ndarray,
-    pz: np.ndarray,
-    min_cell: float,
-    scalar: bool = False,
-    max_cells: int | None = None,
+    f: dict[str, np.ndarray], pn: np.ndarray, pe: np.ndarray, pz: np.ndarray, min_cell: float, scalar: bool = False
 ) -> np.ndarray:
-    b = build(f, min_cell, max_cells)
-    cells = (b["meta"], b["start"], b["box"], b["table"])
+    b = build(f, min_cell)
+    lists = (b["meta"], b["start"], b["box"], b["table"])
     if scalar:
-        return np.array([kernels.query_point(a, c, d, *cells) for a, c, d in zip(pn, pe, pz, strict=True)])
+        return np.array([cells.query_point(a, c, d, *lists) for a, c, d in zip(pn, pe, pz, strict=True)])
     out = np.empty(pn.size)
-    kernels.query_points(pn, pe, pz, out, *cells)
+    cells.query_points(pn, pe, pz, out, *lists)
     return out
 
 
@@ -165,17 +169,9 @@ def brute_force(f: dict[str, np.ndarray], pn: np.ndarray, pe: np.ndarray, pz: np
 
 
 @pytest.mark.parametrize(
-    ("seed", "n", "min_cell", "max_cells"),
-    [
-        (0, 2000, 0.5, None),
-        (1, 500, 3.0, None),
-        (2, 1, 0.5, None),
-        (3, 0, 0.5, None),
-        (4, 3000, 40.0, None),
-        (5, 2000, 0.5, 7),
-    ],
+    ("seed", "n", "min_cell"), [(0, 2000, 0.5), (1, 500, 3.0), (2, 1, 0.5), (3, 0, 0.5), (4, 3000, 40.0)]
 )
-def test_binned_query_matches_brute_force(seed: int, n: int, min_cell: float, max_cells: int | None) -> None:
+def test_binned_query_matches_brute_force(seed: int, n: int, min_cell: float) -> None:
     """Same cut-off: equal to 1e-9 relative. No cut-off: within n * cutoff_level (each neglected term is smaller)."""
     rng = np.random.default_rng(seed)
     f = random_filaments(rng, n)
@@ -183,8 +179,11 @@ def test_binned_query_matches_brute_force(seed: int, n: int, min_cell: float, ma
     pn = np.concatenate([rng.uniform(-70.0, 70.0, m // 2), f["north"][: m // 2] + rng.normal(0, 1.0, min(n, m // 2))])
     pe = np.concatenate([rng.uniform(-20.0, 50.0, m // 2), f["east"][: m // 2] + rng.normal(0, 1.0, min(n, m // 2))])
     pz = rng.uniform(0.0, 5.0, pn.size)
-    got = binned_query(f, pn, pe, pz, min_cell, max_cells=max_cells)
-    scalar = binned_query(f, pn[:300], pe[:300], pz[:300], min_cell, scalar=True, max_cells=max_cells)
+    if n == 1:
+        f["age"][0] = 10.0  # the one filament contributes
+        f.update(derived(f["age"]))
+    got = binned_query(f, pn, pe, pz, min_cell)
+    scalar = binned_query(f, pn[:300], pe[:300], pz[:300], min_cell, scalar=True)
     np.testing.assert_array_equal(scalar, got[:300])
     same_cut = brute_force(f, pn, pe, pz, cut=True)
     np.testing.assert_allclose(got, same_cut, rtol=1e-9, atol=1e-300)
@@ -257,29 +256,14 @@ def test_meander_substep_matches_reference_and_is_monotone() -> None:
         assert old.min() - 1e-15 <= new[1:-1, 1:-1].min() and new[1:-1, 1:-1].max() <= old.max() + 1e-15
 
 
-@pytest.mark.parametrize("bit_generator", [np.random.PCG64, np.random.SFC64])
-def test_standard_normals_are_the_generators_own(bit_generator: type[np.random.BitGenerator]) -> None:
-    """The same numbers as ``rng.standard_normal(out=...)``, and the Generator left in the same state."""
-    fast = np.random.Generator(bit_generator(11))
-    ref = np.random.Generator(bit_generator(11))
-    for size in (0, 1, 3001):
-        out = np.empty(size)
-        kernels.standard_normals(fast, out)
-        np.testing.assert_array_equal(out, ref.standard_normal(size))
-    np.testing.assert_array_equal(fast.standard_normal(5), ref.standard_normal(5))
-    assert repr(fast.bit_generator.state) == repr(ref.bit_generator.state)
-
-
-def ref_cells(f: dict[str, np.ndarray], min_cell: float) -> dict[str, np.ndarray]:
-    """The cell list written with NumPy: bounding box of the contributing filaments, stable sort by cell."""
+def ref_cells(f: dict[str, np.ndarray], cell: float) -> dict[str, np.ndarray]:
+    """The cell list on the lattice of side ``cell`` written with NumPy: the block of cells covering the
+    contributing filaments, a stable sort by cell."""
     keep = np.flatnonzero(f["cut2"] > 0.0)
-    north, east, cut2 = f["north"][keep], f["east"][keep], f["cut2"][keep]
-    cell = max(math.sqrt(cut2.max()) / kernels.REACH, min_cell)
-    n_ci = int((north.max() - north.min()) / cell) + 1
-    n_cj = int((east.max() - east.min()) / cell) + 1
-    i = np.minimum(((north - north.min()) / cell).astype(int), n_ci - 1)
-    j = np.minimum(((east - east.min()) / cell).astype(int), n_cj - 1)
-    c = i * n_cj + j
+    gi = np.floor((f["north"][keep] - NORTH0) / cell).astype(int)
+    gj = np.floor((f["east"][keep] - EAST0) / cell).astype(int)
+    n_ci, n_cj = gi.max() - gi.min() + 1, gj.max() - gj.min() + 1
+    c = (gi - gi.min()) * n_cj + gj - gj.min()
     order = np.argsort(c, kind="stable")
     rows = keep[order]
     table = np.column_stack([f[k][rows] for k in ("north", "east", "z", "cut2", "inv_2r2", "peak")])
@@ -289,32 +273,47 @@ def ref_cells(f: dict[str, np.ndarray], min_cell: float) -> dict[str, np.ndarray
         members = table[start[k] : start[k + 1]]
         box[k] = (members[:, 2].min(), members[:, 2].max(), members[:, 3].max()) if members.size else (
             math.inf, -math.inf, 0.0)  # fmt: skip
-    return {"meta": np.array([north.min(), east.min(), cell, n_ci, n_cj]), "start": start, "box": box, "table": table}
+    meta = np.array([NORTH0, EAST0, cell, 1.0 / cell, gi.min(), gj.min(), n_ci, n_cj])
+    return {"meta": meta, "start": start, "box": box, "table": table}
+
+
+def test_cut2_max_is_the_largest_cut_off_over_the_range() -> None:
+    for lo, hi in ((1e-4, 1e4), (1e-4, 1.0), (30.0, 1e4), (2.0, 3.0), (1e3, 1e4)):
+        r2 = np.exp(np.linspace(np.log(lo), np.log(hi), 100_001))
+        peak = AMP / r2**1.5
+        want = np.where(peak > CUTOFF_LEVEL, 2 * r2 * np.log(np.maximum(peak, CUTOFF_LEVEL) / CUTOFF_LEVEL), 0).max()
+        assert cells.cut2_max(lo, hi, AMP, CUTOFF_LEVEL) == pytest.approx(want, rel=1e-8, abs=1e-300)
 
 
 @pytest.mark.parametrize(("seed", "n", "min_cell"), [(0, 3000, 0.5), (1, 400, 4.0), (2, 1, 0.5)])
 def test_cell_build_matches_reference(seed: int, n: int, min_cell: float) -> None:
     f = random_filaments(np.random.default_rng(seed), n)
-    f["cut2"][: n // 10] = 0.0  # some filaments contribute nothing: left out
     if n == 1:
-        f["cut2"][0] = 1.0
+        f["age"][0] = 10.0
+        f.update(derived(f["age"]))
+    assert (f["cut2"] == 0.0).any() or n == 1  # some filaments contribute nothing: left out
     got = build(f, min_cell)
-    want = ref_cells(f, min_cell)
+    live = f["cut2"] > 0.0
+    r2 = R0_SQ + GAMMA * f["age"][live]
+    cell = got["meta"][2]
+    want_cell = max(math.sqrt(cells.cut2_max(r2.min(), r2.max(), AMP, CUTOFF_LEVEL)) / cells.REACH, min_cell)
+    assert cell == pytest.approx(want_cell, rel=1e-11)
+    assert cell * cells.REACH >= math.sqrt(f["cut2"].max())  # every cut-off within REACH cells
+    want = ref_cells(f, cell)
     np.testing.assert_array_equal(got["meta"], want["meta"])
-    n_cells = int(want["meta"][3] * want["meta"][4])
+    n_cells = int(want["meta"][6] * want["meta"][7])
     np.testing.assert_array_equal(got["start"][: n_cells + 1], want["start"])
     m = int(want["start"][-1])
-    np.testing.assert_array_equal(got["table"][:m], want["table"])
-    np.testing.assert_array_equal(got["box"][:n_cells], want["box"])
+    np.testing.assert_allclose(got["table"][:m], want["table"], rtol=1e-14, atol=0.0)
+    np.testing.assert_allclose(got["box"][:n_cells], want["box"], rtol=1e-14, atol=0.0)
 
 
-def test_cell_build_grows_the_cells_to_fit_the_buffers_and_handles_no_filaments() -> None:
+def test_cell_build_refuses_too_small_buffers_and_handles_no_filaments() -> None:
     f = random_filaments(np.random.default_rng(6), 2000)
-    b = build(f, 0.5, max_cells=7)
-    assert b["meta"][3] * b["meta"][4] <= 7
-    assert b["start"][int(b["meta"][3] * b["meta"][4])] == (f["cut2"] > 0).sum()
+    with pytest.raises(ValueError, match="cell_box"):
+        build(f, 0.5, max_cells=7)
     empty = build(random_filaments(np.random.default_rng(7), 0), 0.5)
-    assert tuple(empty["meta"][3:]) == (1.0, 1.0) and empty["start"][1] == 0
+    assert tuple(empty["meta"][6:]) == (1.0, 1.0) and empty["start"][1] == 0
 
 
 @pytest.mark.parametrize("seed", range(2))
@@ -393,20 +392,3 @@ def test_bilinear_field_matches_reference() -> None:
     for field, c, mean in ((u, corners[0], 0.07), (v, corners[1], -0.02)):
         want = mean + (1 - s) * (1 - r) * c[0] + (1 - s) * r * c[1] + s * (1 - r) * c[2] + s * r * c[3]
         np.testing.assert_allclose(field, want, rtol=1e-13, atol=1e-16)
-
-
-def test_plume_step_draws_the_same_normals_either_way(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The compiled draw (many normals) and NumPy's own (few) give the same plume, step for step."""
-    from plumetrace.world import plume as plume_module
-    from plumetrace.world.flow import UniformFlow
-
-    runs = []
-    for threshold in (0, 10**9):  # always compiled, never compiled
-        monkeypatch.setattr(plume_module, "_COMPILED_NORMALS_MIN", threshold)
-        flow = UniformFlow(0.1, 0.02)
-        plume = plume_module.FilamentPlume(flow, (0.0, 0.0), (-10.0, 200.0, -50.0, 50.0), 3, release_rate=5.0)
-        plume_module.spin_up(plume, flow, 400.0, 1.0)
-        runs.append(plume.filaments())
-    assert runs[0].north.size > 1000
-    for a, b in zip(*runs, strict=True):
-        np.testing.assert_array_equal(a, b)

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -221,3 +225,34 @@ def test_bad_parameters_are_refused_with_their_name() -> None:
         FilamentPlume(flow, (0.0, 0.0), (-10.0, 10.0, -10.0, 10.0), 0, release_rate=0.0)
     with pytest.raises(ValueError, match="dt"):
         FilamentPlume(flow, (0.0, 0.0), (-10.0, 10.0, -10.0, 10.0), 0).step(-1.0)
+
+
+_THREADS_SCRIPT = """
+import hashlib, json, numba, numpy as np
+from plumetrace.world.flow import MeanderingFlow
+from plumetrace.world.plume import FilamentPlume, spin_up
+out = {}
+for threads in (1, 2, 4):
+    numba.set_num_threads(threads)
+    box = (-150.0, 150.0, -150.0, 150.0)
+    flow = MeanderingFlow(box, 4, spinup_s=300.0)
+    plume = FilamentPlume(flow, (60.0, -60.0), box, 5, release_rate=20.0)
+    spin_up(plume, flow, 700.0, 1.0)
+    f = plume.filaments()
+    grid = plume.concentration_grid(np.linspace(-150, 150, 61), np.linspace(-150, 150, 61), 0.5)
+    scalar = [plume.concentration_at(n, e, z) for n, e, z in zip(f.north[::97], f.east[::97], f.z[::97])]
+    h = hashlib.sha256(b"".join(np.ascontiguousarray(a).tobytes() for a in (*f, grid, np.array(scalar))))
+    out[threads] = [plume.n_filaments, h.hexdigest()]
+print(json.dumps(out))
+"""
+
+
+def test_the_plume_is_the_same_on_any_number_of_threads() -> None:
+    """1, 2 and 4 numba threads (4 on any machine: NUMBA_NUM_THREADS is set for the subprocess) give the same
+    filaments and the same concentrations, bit for bit."""
+    env = {**os.environ, "NUMBA_NUM_THREADS": "4"}
+    run = subprocess.run([sys.executable, "-c", _THREADS_SCRIPT], env=env, capture_output=True, text=True, check=True)
+    out = json.loads(run.stdout)
+    assert set(out) == {"1", "2", "4"}
+    assert out["1"][0] > 10_000  # enough filaments that every thread gets some
+    assert out["1"] == out["2"] == out["4"]

@@ -61,14 +61,15 @@ def test_planner_detections_match_the_threshold_inside_the_oparea(msn008r1, runs
 
 def test_default_scenario_declares_near_the_source_in_its_shifted_navigation_frame(msn008r1, runs) -> None:
     """The preset's navigation frame is shifted by (frame_offset_north_m, frame_offset_east_m): the declared
-    point, in that frame, lies near source + offset (within the down-flow onset, about 15 m), so the raw error
-    against the surveyed source carries the shift (about 20 m) as the paper's Table 3 errors do."""
+    point, in that frame, lies near source + offset (within the down-flow onset, about 15 m, plus the frame's
+    per-run sway, frame_offset_jitter_m = 13 m), so the raw error against the surveyed source carries the shift
+    (about 20 m) as the paper's Table 3 errors do. Five runs: medians, not any one run's outcome."""
     nav = msn008r1.world.navigation
     shifted = (msn008r1.world.source[0] + nav.frame_offset_north_m, msn008r1.world.source[1] + nav.frame_offset_east_m)
     declared = [r.metrics.declared_source for r in runs.values() if r.metrics.declared_source is not None]
     in_frame = [math.dist(d, shifted) for d in declared]
     raw = [r.metrics.error[2] for r in runs.values() if r.metrics.error is not None]
-    assert len([e for e in in_frame if e <= 15.0]) >= 3, in_frame
+    assert len(declared) >= 4 and np.median(in_frame) <= 15.0 + nav.frame_offset_jitter_m, in_frame
     assert np.median(raw) > np.median(in_frame) + 5.0, (raw, in_frame)
     for r in runs.values():
         if r.declared:

@@ -27,9 +27,9 @@ from plumetrace.sim import SimResult, simulate
 
 GOLDEN = Path(__file__).parent / "data" / "golden" / "sim_runs.json"
 
-#: name -> (preset, scenario-file edits, seed, duration_s). Two declare and reach the rendezvous, one hands back
-#: after a Find-Plume timeout (100 s: the calibrated plume is found within about 140 s), the rest run to the
-#: duration; together they fly every AMP behavior.
+#: name -> (preset, scenario-file edits, seed, duration_s). Two declare and reach the rendezvous, one declares and
+#: is still going home at the duration, one hands back after a Find-Plume timeout (100 s: the calibrated plume is
+#: found within about 140 s), the rest run to the duration; together they fly every AMP behavior.
 CASES: dict[str, tuple[str, tuple[tuple[str, str], ...], int, float]] = {
     "MSN008r1-seed0": ("MSN008r1", (), 0, 700.0),
     "MSN008r1-seed1": ("MSN008r1", (), 1, 600.0),

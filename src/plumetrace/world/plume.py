@@ -21,10 +21,14 @@ Model (Farrell, Murlis, Li and Cardé 2002, with the changes noted):
   ``n_filaments * cutoff_level`` everywhere.
 - Removal: a filament is dropped when it leaves ``domain`` or its peak falls below ``floor``.
 
-Queries use a 2-D cell list over the filaments' bounding box whose cell side is half the largest cut-off
-distance, rebuilt lazily at the first query after a step; a query visits the 5 x 5 cells around it and skips
-every cell whose bounding box is farther than its filaments' largest cut-off, so it touches only filaments
-that can matter.
+Randomness: the plume draws two 64-bit keys from its Generator once, at construction. Step s's release count
+and filament i's normals at step s are then functions of (key, s, i) (:mod:`plumetrace.world._stream`), so the
+plume is the same whatever the order, the thread count or the storage of the filaments.
+
+Queries use a 2-D cell list (:mod:`plumetrace.world._cells`) over the filaments' bounding box whose cell side
+is half the largest cut-off distance, rebuilt lazily at the first query after a step; a query visits the 5 x 5
+cells around it and skips every cell whose bounding box is farther than its filaments' largest cut-off, so it
+touches only filaments that can matter.
 
 Defaults and why (water, 0.02-0.12 m/s; pompy's air values are ten times too fast): see :class:`FilamentPlume`.
 """
@@ -38,14 +42,12 @@ import numpy as np
 import numpy.typing as npt
 
 from plumetrace.validation import check_range
-from plumetrace.world import _kernels
+from plumetrace.world import _cells, _kernels, _stream
 from plumetrace.world.flow import Flow
 
 FArray = npt.NDArray[np.float64]
 
 _TWO_PI_15 = (2.0 * math.pi) ** 1.5
-_COMPILED_NORMALS_MIN = 1024
-"""From this many normals on, drawing them in compiled code pays for the ~7 us it costs to hand it the Generator."""
 
 
 class Filaments(NamedTuple):
@@ -87,7 +89,7 @@ class FilamentPlume:
         flow: the water the filaments move with.
         source: (north, east) of the source, m; must lie inside ``domain``.
         domain: (north_min, north_max, east_min, east_max), m; filaments leaving it are dropped.
-        rng: random generator (or an integer seed for one); the only source of randomness.
+        rng: random generator (or an integer seed for one); the plume's keys are drawn from it once.
         source_altitude: release height above the bottom, m.
         strength_g_per_min: dye release rate of the source, g/min (Table 2: 1 or 2).
         release_rate: mean number of filaments released per second, 1/s.
@@ -108,9 +110,7 @@ class FilamentPlume:
     _east: FArray
     _z: FArray
     _age: FArray
-    _inv_2r2: FArray
-    _peak: FArray
-    _cut2: FArray
+    _id: npt.NDArray[np.int64]
     _table: FArray
     _cell_of: npt.NDArray[np.int64]
     _xi: FArray
@@ -137,7 +137,8 @@ class FilamentPlume:
         t0: float | None = None,
     ) -> None:
         self.flow = flow
-        self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        self._motion_key, self._release_key = (int(k) for k in gen.integers(0, 2**64, 2, dtype=np.uint64))
         north_min, north_max, east_min, east_max = (float(b) for b in domain)
         for key, val in zip(("north_min", "north_max", "east_min", "east_max"), domain, strict=True):
             check_range(f"domain.{key}", val, unit="m")
@@ -181,7 +182,9 @@ class FilamentPlume:
 
         self.t = float(flow.t if t0 is None else t0)
         self.released_total = 0
-        """Filaments released since construction."""
+        """Filaments released since construction (the next filament's id)."""
+        self.steps = 0
+        """Steps taken since construction (the next step's counter in the random stream)."""
         self._n = 0
         self._capacity = 0
         self._allocate(max(16, int(capacity)))
@@ -194,7 +197,7 @@ class FilamentPlume:
         )
         self._cell_start = np.zeros(max_cells + 1, dtype=np.int64)
         self._cell_box = np.zeros((max_cells, 3))
-        self._meta = np.zeros(5)  # set by _kernels.build_cells
+        self._meta = np.zeros(8)  # set by _cells.build_cells
         self._dirty = True
 
     # -- storage ---------------------------------------------------------------------------------------------
@@ -202,15 +205,14 @@ class FilamentPlume:
     def _allocate(self, capacity: int) -> None:
         """(Re)allocate the filament buffers for ``capacity`` filaments, keeping the live ones."""
         n = self._n
-        names = ("_north", "_east", "_z", "_age", "_inv_2r2", "_peak", "_cut2")
-        for name in names:
-            new = np.empty(capacity)
+        for name, dtype in (("_north", np.float64), ("_east", np.float64), ("_z", np.float64),
+                            ("_age", np.float64), ("_id", np.int64)):  # fmt: skip
+            new = np.empty(capacity, dtype=dtype)
             if n:
                 new[:n] = getattr(self, name)[:n]
             setattr(self, name, new)
         self._table = np.empty((capacity, 6))
         self._cell_of = np.empty(capacity, dtype=np.int64)
-        self._xi = np.empty(3 * capacity)
         self._capacity = capacity
 
     @property
@@ -222,13 +224,14 @@ class FilamentPlume:
         """Copies of the live filaments' state (for replay and figures)."""
         n = self._n
         age = self._age[:n].copy()
+        r2 = self.r0**2 + self.gamma * age
         return Filaments(
             self._north[:n].copy(),
             self._east[:n].copy(),
             self._z[:n].copy(),
             age,
-            np.sqrt(self.r0**2 + self.gamma * age),
-            self._peak[:n].copy(),
+            np.sqrt(r2),
+            self._amplitude / (r2 * np.sqrt(r2)),
         )
 
     # -- dynamics --------------------------------------------------------------------------------------------
@@ -239,7 +242,7 @@ class FilamentPlume:
             if dt == 0.0:
                 return
             raise ValueError(f"dt must be positive, got {dt}")
-        k = int(self.rng.poisson(self.release_rate * dt))
+        k = _stream.poisson(_stream.mix(self._release_key, self.steps), self.release_rate * dt)
         n = self._n + k
         if n > self._capacity:
             cap = self._capacity
@@ -252,28 +255,26 @@ class FilamentPlume:
             self._east[lo:n] = self.source[1]
             self._z[lo:n] = self.source_altitude
             self._age[lo:n] = 0.0
+            self._id[lo:n] = np.arange(self.released_total, self.released_total + k)
             self.released_total += k
-        xi = self._xi[: 3 * n]
-        if xi.size >= _COMPILED_NORMALS_MIN:
-            _kernels.standard_normals(self.rng, xi)  # the same numbers as below, three times faster when many
-        else:
-            self.rng.standard_normal(out=xi)
         g = self.flow.grid()
         north_min, north_max, east_min, east_max = self.domain
         self._n = _kernels.update_filaments(
-            n, self._north, self._east, self._z, self._age, self._inv_2r2, self._peak, self._cut2, xi,
-            float(dt), self.sigma_h, self.kz, self.r0**2, self.gamma, self._amplitude, self.floor,
-            self.cutoff_level, self._top, north_min, north_max, east_min, east_max,
+            n, self._north, self._east, self._z, self._age, self._id, _stream.mix(self._motion_key, self.steps),
+            float(dt), self.sigma_h, self.kz, self.r0**2, self.gamma, self._amplitude, self.floor, self._top,
+            north_min, north_max, east_min, east_max,
             float(g.north0), float(g.east0), float(g.d_north), float(g.d_east), g.v_north, g.v_east,
         )  # fmt: skip
+        self.steps += 1
         self.t += dt
         self._dirty = True
 
     # -- concentration ---------------------------------------------------------------------------------------
 
     def _build_cells(self) -> None:
-        _kernels.build_cells(
-            self._n, self._north, self._east, self._z, self._inv_2r2, self._peak, self._cut2, self._min_cell,
+        _cells.build_cells(
+            self._n, self._north, self._east, self._z, self._age, self.r0**2, self.gamma, self._amplitude,
+            self.cutoff_level, self.domain[0], self.domain[2], self._min_cell,
             self._meta, self._cell_start, self._cell_of, self._cell_box, self._table,
         )  # fmt: skip
         self._dirty = False
@@ -282,7 +283,7 @@ class FilamentPlume:
         """Concentration (sensor units) at one point (north, east) m, altitude z m: the fast scalar path."""
         if self._dirty:
             self._build_cells()
-        return _kernels.query_point(north, east, z, self._meta, self._cell_start, self._cell_box, self._table)
+        return _cells.query_point(north, east, z, self._meta, self._cell_start, self._cell_box, self._table)
 
     @overload
     def concentration(self, north: float, east: float, z: float) -> float: ...
@@ -301,7 +302,7 @@ class FilamentPlume:
         res = np.empty(flat[0].size)
         if self._dirty:
             self._build_cells()
-        _kernels.query_points(flat[0], flat[1], flat[2], res, self._meta, self._cell_start, self._cell_box, self._table)
+        _cells.query_points(flat[0], flat[1], flat[2], res, self._meta, self._cell_start, self._cell_box, self._table)
         return res.reshape(shape)
 
     def concentration_grid(self, north: npt.ArrayLike, east: npt.ArrayLike, z: float) -> FArray:
