@@ -40,6 +40,13 @@ class AmpBayesParams(MapParams):
 
     TABLE: ClassVar[str] = "planner.amp-bayes"
 
+    # Chosen on the calibrated ocean (seeds 1000-1003 of the seven presets, validation/tune_strategy.py; see
+    # docs/strategies.md): dye reaches 2 m altitude about 10 m down-flow (ages near 100 s), the plume's
+    # meander widens its footprint, and consecutive cycles share most of their information.
+    min_age_s: float = param(100.0, 0.0, None, "s", "youngest filament age seen at the vehicle's altitude")
+    diffusivity_m2_s: float = param(0.1, 0.0, None, "m^2/s", "spreading about the recorded flow's path")
+    exponent: float = param(0.15, 0.0, 1.0, "", "power each cycle's likelihood is raised to", lo_open=True)
+
     flyby_offset_m: float = param(15.0, 0.0, None, "m", "fly-by legs' distance up-flow and down-flow", lo_open=True)
     flyby_half_width_m: float = param(15.0, 0.0, None, "m", "fly-by legs' half length", lo_open=True)
     upflow_margin_m: float = param(5.0, 0.0, None, "m", "a fly-by detection farther up-flow than this refutes")
