@@ -10,6 +10,7 @@ import pytest
 from plumetrace.errors import ConfigError
 from plumetrace.planner.params import PARAMETER_SPECS, PlannerParams
 from plumetrace.planner.paramspec import markdown_table
+from plumetrace.registry import load_strategy
 
 DOCS = Path(__file__).parents[1] / "docs" / "mission-file.md"
 
@@ -22,6 +23,17 @@ def test_the_docs_table_is_the_generated_one() -> None:
         "docs/mission-file.md's [planner] table differs from the declarations; paste in "
         "plumetrace.planner.paramspec.markdown_table(PlannerParams)"
     )
+
+
+@pytest.mark.parametrize("strategy", ["amp-bayes", "infotaxis", "surge-cast"])
+def test_the_strategy_docs_tables_are_the_generated_ones(strategy) -> None:
+    cls = load_strategy(strategy).parameters
+    assert cls is not None
+    text = (DOCS.parent / "strategies.md").read_text(encoding="utf-8")
+    marker = rf"<!-- generated from the {cls.__name__} declarations[^\n]*-->\n(.*?)<!-- end of generated table -->"
+    found = re.search(marker, text, re.S)
+    assert found is not None, f"docs/strategies.md lost the generated-table markers of {cls.__name__}"
+    assert found.group(1) == markdown_table(cls), f"paste markdown_table({cls.__name__}) into docs/strategies.md"
 
 
 def test_every_parameter_has_a_unit_a_meaning_and_a_valid_default() -> None:
