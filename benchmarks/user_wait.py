@@ -1,0 +1,158 @@
+"""What the user waits for: the whole ``plumetrace simulate`` command against the mission inside it.
+
+Run:  python benchmarks/user_wait.py [--runs 5] [--scenario MSN008r1]
+
+Each run is two fresh processes, one after the other:
+
+1. the command as a user types it, ``python -m plumetrace simulate --scenario S --out DIR --force``, timed from
+   outside (interpreter start-up and exit included); the mission's own wall time and simulated time are read
+   from the ``summary.json`` it writes (``wall_s``: :func:`plumetrace.sim.simulate`, world build and spin-up
+   included). The ratio is the command's speed over the mission's, ``mission wall / command wall``: 1 when the
+   user waits for nothing but the mission. Target: at least 0.5.
+2. the same command run in-process by this script (``--worker``) with timers around its parts: *import*
+   (``plumetrace.cli`` and the modules ``simulate`` imports), *setup* (the scenario, the output directory, the
+   progress bar: the command minus the parts below), *mission* (``simulate``), *figure* (``trajectory_figure``,
+   with any import it defers to its first call), *write* (the Parquet log and ``summary.json``) and *start-up*
+   (the process's wall time minus all of these: the interpreter's start-up and exit).
+
+Prints each run and the medians, and whether the numba kernels came from the cache (compiled: how many).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+TARGET = 0.5
+PARTS = ("start-up", "import", "setup", "mission", "figure", "write")
+
+
+def _timed(totals: dict[str, float], part: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``fn`` with its wall time added to ``totals[part]``."""
+
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            totals[part] = totals.get(part, 0.0) + time.perf_counter() - t0
+
+    return wrapper
+
+
+def worker(scenario: str, out: str) -> None:
+    """Run the command in this process with timers on its parts; print them as JSON on stdout."""
+    t0 = time.perf_counter()
+    import plumetrace.cli as cli
+    import plumetrace.registry
+    import plumetrace.scenario
+    import plumetrace.sim
+    import plumetrace.summary
+
+    totals = {"import": time.perf_counter() - t0}
+    sim, summary = plumetrace.sim, plumetrace.summary
+    sim.simulate = _timed(totals, "mission", sim.simulate)
+    summary.trajectory_figure = _timed(totals, "figure", summary.trajectory_figure)
+    summary.write_run = _timed(totals, "write_run", summary.write_run)
+    t1 = time.perf_counter()
+    with open(os.devnull, "w") as null:
+        stdout, sys.stdout = sys.stdout, null
+        try:
+            code = cli.main(["simulate", "--scenario", scenario, "--out", out, "--force"])
+        finally:
+            sys.stdout = stdout
+    command = time.perf_counter() - t1
+    totals["write"] = totals.pop("write_run") - totals["figure"]
+    totals["setup"] = command - totals["mission"] - totals["figure"] - totals["write"]
+    totals["in_process"] = time.perf_counter() - t0
+    from plumetrace.world import _kernels
+
+    kernels = [k for k in vars(_kernels).values() if hasattr(k, "stats") and hasattr(k.stats, "cache_misses")]
+    totals["kernels"] = len(kernels)
+    totals["compiled"] = sum(sum(k.stats.cache_misses.values()) for k in kernels)
+    print(json.dumps({"code": code, **totals}))
+
+
+def run_command(scenario: str, out: Path) -> dict[str, float]:
+    """The command as a user runs it: its wall time, and the mission's from its summary."""
+    t0 = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-m", "plumetrace", "simulate", "--scenario", scenario, "--out", str(out), "--force"],
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
+    wall = time.perf_counter() - t0
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    return {"command": wall, "mission": summary["wall_s"], "sim_s": summary["sim_s"]}
+
+
+def run_breakdown(scenario: str, out: Path) -> dict[str, float]:
+    """The parts of the command, timed in a fresh process."""
+    t0 = time.perf_counter()
+    done = subprocess.run(
+        [sys.executable, __file__, "--worker", str(out), "--scenario", scenario],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    wall = time.perf_counter() - t0
+    parts: dict[str, float] = json.loads(done.stdout.strip().splitlines()[-1])
+    parts["start-up"] = wall - parts["in_process"]
+    parts["total"] = wall
+    return parts
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5, help="runs of each process (default 5)")
+    parser.add_argument("--scenario", default="MSN008r1")
+    parser.add_argument("--worker", metavar="DIR", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.worker:
+        worker(args.scenario, args.worker)
+        return
+    from bench_plume import machine_description
+
+    print(machine_description())
+    print(f"plumetrace simulate --scenario {args.scenario}: {args.runs} runs, each the command then its breakdown")
+    commands, breakdowns = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        run_command(args.scenario, Path(tmp) / "warm")  # numba cache and file-system cache warm
+        for k in range(args.runs):
+            c = run_command(args.scenario, Path(tmp) / "cmd")
+            b = run_breakdown(args.scenario, Path(tmp) / "parts")
+            commands.append(c)
+            breakdowns.append(b)
+            print(
+                f"  run {k}: command {c['command']:5.2f} s, mission {c['mission']:5.2f} s "
+                f"({c['sim_s']:.0f} s simulated), ratio {c['mission'] / c['command']:.2f}; parts: "
+                + ", ".join(f"{p} {b[p]:.2f}" for p in PARTS)
+                + f" s; kernels compiled {b['compiled']:.0f} of {b['kernels']:.0f}"
+            )
+    command = statistics.median(c["command"] for c in commands)
+    mission = statistics.median(c["mission"] for c in commands)
+    ratio = statistics.median(c["mission"] / c["command"] for c in commands)
+    sim_s = commands[0]["sim_s"]
+    print(
+        f"median: command {command:.2f} s ({sim_s / command:.0f}x real time), mission {mission:.2f} s "
+        f"({sim_s / mission:.0f}x real time); command speed / mission speed {ratio:.2f}, "
+        f"{ratio / TARGET:.2f} of the target {TARGET}"
+    )
+    total = statistics.median(b["total"] for b in breakdowns)
+    print(
+        f"median breakdown (of {total:.2f} s): "
+        + ", ".join(f"{p} {statistics.median(b[p] for b in breakdowns):.2f} s" for p in PARTS)
+    )
+
+
+if __name__ == "__main__":
+    main()
