@@ -1,56 +1,139 @@
 """Benchmark of the Monte Carlo engine: missions per minute for the default scenario.
 
-Run:  python benchmarks/bench_montecarlo.py [--seeds 16] [--workers 1 2]
+Run:  python benchmarks/bench_montecarlo.py [--seeds 16] [--workers 1 2] [--baseline 12.3]
+      python benchmarks/bench_montecarlo.py --workers 1 --against /tmp/base/src [--repeats 3]
 
 For each worker count, runs an experiment of ``--seeds`` missions of the default scenario (MSN008r1, as
 shipped: 2400 s at most, ending earlier at the rendezvous; no randomisation) through ``run_experiment`` on local
 processes into a temporary directory, and prints: missions per minute over the whole run (worker start-up,
 journal writes, consolidation, summary and figures included, which is what a user sees), the median wall
-time of one mission inside a worker, and the rate the workers alone would sustain (workers x 60 / median).
+time of one mission inside a worker, and the rate the workers alone would sustain (workers x 60 / median), per
+worker; then that rate against ``--baseline`` (missions per minute per worker of the code before issue 14,
+measured on this machine) and the ratio to issue 14's target of twice the baseline.
+
+``--against SRC``: a plumetrace source tree (``src`` of another checkout, e.g. ``git archive <commit> | tar -x
+-C /tmp/base`` gives ``/tmp/base/src``) run the same way in the same invocation: each of ``--repeats`` rounds runs
+this tree's and that tree's experiment in fresh processes, one after the other, and the ratio of the medians is
+printed, so that a loaded machine slows both alike.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
-import pyarrow.parquet as pq
+#: Missions per minute per worker (workers alone, one worker) before issue 14, measured on this machine at the
+#: start of the work (docs/performance.md, "What the user waits for").
+BASELINE_PER_WORKER = 12.3
+TARGET = 2.0
 
-from bench_plume import machine_description
-from plumetrace.montecarlo.executors import default_workers
-from plumetrace.montecarlo.experiment import experiment_from_dict
-from plumetrace.montecarlo.run import run_experiment
-from plumetrace.scenario import DEFAULT_SCENARIO
+
+def measure(workers: int, seeds: int) -> dict[str, Any]:
+    """One experiment of ``seeds`` default missions on ``workers`` local processes: rates and medians."""
+    import pyarrow.parquet as pq
+
+    from plumetrace.montecarlo.experiment import experiment_from_dict
+    from plumetrace.montecarlo.run import run_experiment
+
+    experiment = experiment_from_dict({"experiment": {"name": "bench", "seeds": seeds}})
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        report = run_experiment(experiment, Path(tmp) / "out", workers=workers, progress=False)
+        wall = time.perf_counter() - t0
+        rows = pq.read_table(Path(tmp) / "out" / "results.parquet").to_pylist()
+    per_mission = statistics.median(r["wall_s"] for r in rows)
+    return {
+        "workers": workers,
+        "missions": report.finished,
+        "wall": wall,
+        "per_min": 60.0 * report.finished / wall,
+        "per_mission": per_mission,
+        "sim": statistics.median(r["sim_s"] for r in rows),
+        "alone_per_worker": 60.0 / per_mission,
+        "declared": sum(1 for r in rows if r["declared"]),
+        "errors": report.errors,
+    }
+
+
+def describe(m: dict[str, Any]) -> str:
+    w = m["workers"]
+    return (
+        f"{w} worker{'s' if w > 1 else ''}: {m['missions']} missions in {m['wall']:5.1f} s = {m['per_min']:5.1f} "
+        f"missions/min ({m['per_min'] / w:.1f} per worker); one mission {m['per_mission']:.2f} s wall for "
+        f"{m['sim']:.0f} s simulated (median); workers alone {m['alone_per_worker']:5.1f} missions/min per worker; "
+        f"{m['declared']} declared, {m['errors']} errors"
+    )
+
+
+def in_subprocess(workers: int, seeds: int, src: str | None) -> dict[str, Any]:
+    """:func:`measure` in a fresh process, with ``src`` (a plumetrace source tree) first on the path if given."""
+    env = dict(os.environ)
+    if src is not None:
+        env["PYTHONPATH"] = os.pathsep.join([src, *filter(None, [env.get("PYTHONPATH")])])
+    cmd = [sys.executable, __file__, "--json", "--workers", str(workers), "--seeds", str(seeds)]
+    done = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
+    result: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
+    return result
 
 
 def main() -> None:
+    from plumetrace.montecarlo.executors import default_workers
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=16, help="missions per run (default 16)")
     parser.add_argument(
         "--workers", type=int, nargs="+", default=sorted({1, default_workers()}), help="worker counts to time"
     )
+    parser.add_argument(
+        "--baseline",
+        type=float,
+        default=BASELINE_PER_WORKER,
+        help=f"missions/min per worker before issue 14, workers alone (default {BASELINE_PER_WORKER})",
+    )
+    parser.add_argument("--against", metavar="SRC", help="another plumetrace source tree to time in the same run")
+    parser.add_argument("--repeats", type=int, default=3, help="rounds with --against (default 3)")
+    parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.json:
+        print(json.dumps(measure(args.workers[0], args.seeds)))
+        return
+    from bench_plume import machine_description
+
     print(machine_description())
-    experiment = experiment_from_dict({"experiment": {"name": "bench", "seeds": args.seeds}})
-    print(f"scenario {DEFAULT_SCENARIO}, {args.seeds} missions per run")
+    print(f"scenario MSN008r1, {args.seeds} missions per run")
+    if args.against is None:
+        for workers in args.workers:
+            m = measure(workers, args.seeds)
+            print("  " + describe(m))
+            ratio = m["alone_per_worker"] / args.baseline
+            print(
+                f"    workers alone per worker / baseline {args.baseline:g}: {ratio:.2f}x; "
+                f"{ratio / TARGET:.2f} of the target {TARGET:g}x"
+            )
+        return
+    here = str(Path(__file__).resolve().parents[1] / "src")
     for workers in args.workers:
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            report = run_experiment(experiment, Path(tmp) / "out", workers=workers, progress=False)
-            wall = time.perf_counter() - t0
-            rows = pq.read_table(Path(tmp) / "out" / "results.parquet").to_pylist()
-        per_mission = statistics.median(r["wall_s"] for r in rows)
-        sim = statistics.median(r["sim_s"] for r in rows)
-        declared = sum(1 for r in rows if r["declared"])
-        print(
-            f"  {workers} worker{'s' if workers > 1 else ''}: {report.finished} missions in {wall:5.1f} s = "
-            f"{60.0 * report.finished / wall:5.1f} missions/min; one mission {per_mission:.2f} s wall for "
-            f"{sim:.0f} s simulated (median); workers alone {60.0 * workers / per_mission:5.1f} missions/min; "
-            f"{declared} declared, {report.errors} errors"
-        )
+        ours, theirs = [], []
+        for k in range(args.repeats):
+            ours.append(in_subprocess(workers, args.seeds, here))
+            theirs.append(in_subprocess(workers, args.seeds, args.against))
+            print(f"  round {k}, this tree:  " + describe(ours[-1]))
+            print(f"  round {k}, {args.against}: " + describe(theirs[-1]))
+        for key, what in (("alone_per_worker", "workers alone per worker"), ("per_min", "whole run")):
+            a = statistics.median(m[key] for m in ours)
+            b = statistics.median(m[key] for m in theirs)
+            print(
+                f"  {workers} worker(s), {what}: this tree {a:.1f}, {args.against} {b:.1f} missions/min; "
+                f"{a / b:.2f}x, {a / b / TARGET:.2f} of the target {TARGET:g}x"
+            )
 
 
 if __name__ == "__main__":

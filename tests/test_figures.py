@@ -10,7 +10,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 
-from plumetrace.plots import mean_flow, mission_a_legs, trajectory_figure
+from plumetrace.plots import masked_track, mean_flow, mission_a_legs, trajectory_figure
 from plumetrace.replay import write_replay
 
 
@@ -34,6 +34,27 @@ def test_mission_a_legs_split_at_the_amp() -> None:
     assert np.flatnonzero(back).tolist() == [35, 36, 37, 38, 39] and amp.sum() == 30
     only = mission_a_legs({"t": np.arange(3.0)})
     assert only[1].all() and not only[0].any() and not only[2].any()
+
+
+def _segments(x: np.ndarray, y: np.ndarray) -> list[list[tuple[float, float]]]:
+    """The pieces a line through (x, y) is drawn in: runs of points with a finite x."""
+    pieces: list[list[tuple[float, float]]] = [[]]
+    for a, b in zip(x, y, strict=True):
+        if np.isfinite(a):
+            pieces[-1].append((float(a), float(b)))
+        elif pieces[-1]:
+            pieces.append([])
+    return [p for p in pieces if p]
+
+
+def test_a_masked_track_draws_the_pieces_of_the_nan_masked_line_with_one_gap_each() -> None:
+    rng = np.random.default_rng(3)
+    x, y = rng.normal(size=200), rng.normal(size=200)
+    for sel in (rng.random(200) < 0.3, np.arange(200) >= 150, np.arange(200) < 1, np.ones(200, bool)):
+        mx, my = masked_track(x, y, sel)
+        assert _segments(mx, my) == _segments(np.where(sel, x, np.nan), y)
+        runs = int((sel & ~np.r_[False, sel[:-1]]).sum())
+        assert mx.size == sel.sum() + runs - (1 if sel[-1] else 0)  # one gap after every run but a final one
 
 
 def test_mean_flow_prefers_the_true_current() -> None:

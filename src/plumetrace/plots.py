@@ -79,6 +79,15 @@ def mean_flow(log: Mapping[str, Any]) -> tuple[float, float, str] | None:
     return None
 
 
+def masked_track(x: np.ndarray, y: np.ndarray, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of the track (``x``, ``y``) where ``sel`` holds, each run of them followed by one gap (x NaN):
+    the line ``np.where(sel, x, nan), y`` draws, with one vertex per gap instead of one per row outside ``sel``
+    (fewer vertices to draw and for the legend to avoid)."""
+    after_run = np.r_[False, sel[:-1]] & ~sel
+    rows = np.flatnonzero(sel | after_run)
+    return np.where(sel[rows], x[rows], np.nan), y[rows]
+
+
 def trajectory_figure(
     log: Mapping[str, Any],
     oparea: OpArea | None,
@@ -133,17 +142,15 @@ def trajectory_figure(
         (back, "0.35", ":", "Mission A return"),
     ):
         if sel.any():
-            ax.plot(np.where(sel, nx, np.nan), ny, color=grey, lw=0.9, ls=dash, label=label)
+            ax.plot(*masked_track(nx, ny, sel), color=grey, lw=0.9, ls=dash, label=label)
     if "behavior" in log:
         behavior = np.asarray(log["behavior"], dtype=object)
         for name in behavior_names(behavior):
             sel = amp & (behavior == name)
             if sel.any():
-                ax.plot(
-                    np.where(sel, nx, np.nan), ny, color=behavior_colour(name), lw=1.4, label=name.replace("_", "-")
-                )
+                ax.plot(*masked_track(nx, ny, sel), color=behavior_colour(name), lw=1.4, label=name.replace("_", "-"))
     elif amp.any():
-        ax.plot(np.where(amp, nx, np.nan), ny, color="black", lw=1.2, label="AMP (no behavior column)")
+        ax.plot(*masked_track(nx, ny, amp), color="black", lw=1.2, label="AMP (no behavior column)")
     if amp.any():
         first = int(np.argmax(amp))
         ax.plot(nx[first], ny[first], "o", mfc="none", mec="black", ms=10, mew=1.6, label="start of Mission B")
@@ -171,7 +178,7 @@ def trajectory_figure(
     if flow is not None:
         _flow_arrow(ax, flow, frame, oparea)
     ax.grid(True, lw=0.3, alpha=0.6)
-    ax.legend(loc="best", fontsize=8, framealpha=0.85)
+    ax.legend(loc="best", fontsize=8, framealpha=0.85).set_in_layout(False)  # inside the axes: no margin to make
     if title:
         ax.set_title(title)
     if out is not None:
