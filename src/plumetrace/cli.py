@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import json
 import math
 import os
@@ -564,5 +565,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return report_crash(f"plumetrace {args.command}", exc, show=args.debug)
 
 
+def run() -> None:
+    """The ``plumetrace`` program: :func:`main`, then exit with its status. The objects left at exit are frozen
+    first, so the interpreter's final garbage collections skip them: with numba's and matplotlib's objects
+    loaded those collections take about half a second, and every object still goes with the process."""
+    status = main()
+    gc.freeze()
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -38,7 +38,6 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
@@ -307,6 +306,8 @@ def _first(mask: Any) -> int:
 
 def _numeric(col: pa.ChunkedArray, name: str, required: bool, source: str) -> np.ndarray:
     """A float column (nulls as NaN); a text column is parsed and its first bad row named; true/false refused."""
+    import pyarrow.compute as pc  # only readers need it (0.1-0.2 s to import): not on simulate's path
+
     if pa.types.is_boolean(col.type):
         raise ConfigError(f"column {name!r}", str(col.type), "must hold numbers, not true/false", source)
     if pa.types.is_dictionary(col.type):
@@ -343,6 +344,8 @@ def _numeric(col: pa.ChunkedArray, name: str, required: bool, source: str) -> np
 
 def _boolean(col: pa.ChunkedArray, name: str, source: str) -> np.ndarray:
     """0/1 or true/false (any case, text or numbers) as bools; anything else, empty included, refused."""
+    import pyarrow.compute as pc  # only readers need it (0.1-0.2 s to import): not on simulate's path
+
     if pa.types.is_dictionary(col.type):
         col = col.cast(col.type.value_type)
     typ = col.type
@@ -369,6 +372,8 @@ def _boolean(col: pa.ChunkedArray, name: str, source: str) -> np.ndarray:
 def _text(col: pa.ChunkedArray, name: str, allowed: tuple[str, ...], source: str) -> np.ndarray:
     """A column of names as an object array of str (empty for null), every value one of ``allowed``; made chunk
     by chunk from the dictionary codes, so the few distinct names are shared, never one object per row."""
+    import pyarrow.compute as pc
+
     out = np.empty(len(col), dtype=object)
     start = 0
     for chunk in col.chunks:
