@@ -95,6 +95,7 @@ class SimulatedFrontseat:
         self.tick_s = 1.0 / TICK_HZ
         self.tick: Tick | None = None  # of the latest sense()
         self.command: Command | None = None  # the backseat's latest command
+        self._flown: Command | None = None  # the command ``steering`` was made from (None: Mission A's)
         self.steering = Steering(self.world.vehicle.heading_deg, mission.speed, mission.altitude)
         self._k = 0  # ticks since launch
         self._next_plume_t = scenario.plume_dt_s  # ticks in [j dt, (j + 1) dt) see the field of time j dt
@@ -121,7 +122,7 @@ class SimulatedFrontseat:
         """Step the world to the current tick and return the vehicle's messages of this tick: a ``Nav``, then a
         ``Chem`` and a ``FlowReading`` when due. Mission A hands control to the backseat here, when the navigated
         position is within :data:`MISSION_A_ARRIVE_M` of the start. Raises :class:`WorldBlowUpError`."""
-        w, t = self.world, self.t
+        w, t = self.world, self._k / TICK_HZ
         dt_plume = self.scenario.plume_dt_s
         try:
             while t >= self._next_plume_t - 1e-9:
@@ -133,12 +134,13 @@ class SimulatedFrontseat:
         except (FloatingPointError, ValueError) as exc:
             raise WorldBlowUpError(f"the flow or plume blew up at t = {t:.1f} s ({exc})") from exc
         v = w.vehicle
-        cur_n, cur_e = w.flow.velocity_at(v.north, v.east)
-        nav_n, nav_e = w.navigation.step(t, v.north, v.east, v.heading_deg, v.speed)
+        north, east, heading, speed, altitude = v.north, v.east, v.heading_deg, v.speed, v.altitude
+        cur_n, cur_e = w.flow.velocity_at(north, east)
+        nav_n, nav_e = w.navigation.step(t, north, east, heading, speed)
         messages: list[InputMessage] = []
         conc: float | None = None
         if w.fluorometer.due(t):
-            conc = w.fluorometer.sample(t, *v.sensor_position(), v.altitude)
+            conc = w.fluorometer.sample(t, *v.sensor_position(), altitude)
             messages.append(Chem(t=t, value=conc))
         if w.adcp.due(t):
             reading = w.adcp.sample(t, (cur_n, cur_e), (v.v_north, v.v_east))
@@ -148,25 +150,16 @@ class SimulatedFrontseat:
             t=t,
             north=nav_n,
             east=nav_e,
-            heading=w.navigation.compass_heading_deg(v.heading_deg),
-            speed=v.speed,
-            altitude=v.altitude,
+            heading=w.navigation.compass_heading_deg(heading),
+            speed=speed,
+            altitude=altitude,
             v_north=self._ground[0],
             v_east=self._ground[1],
         )
+        # positional, in the order of Tick's fields: t, true and navigated position, heading, speed, altitude,
+        # current, sample, filaments
         self.tick = Tick(
-            t=t,
-            true_north=v.north,
-            true_east=v.east,
-            nav_north=nav_n,
-            nav_east=nav_e,
-            heading=v.heading_deg,
-            speed=v.speed,
-            altitude=v.altitude,
-            current_north=cur_n,
-            current_east=cur_e,
-            conc=conc,
-            n_filaments=w.plume.n_filaments,
+            t, north, east, nav_n, nav_e, heading, speed, altitude, cur_n, cur_e, conc, w.plume.n_filaments
         )
         if self.phase is Phase.TRANSIT and self._distance_to(self._start) <= MISSION_A_ARRIVE_M:
             self.phase = Phase.BACKSEAT
@@ -176,23 +169,28 @@ class SimulatedFrontseat:
         """Take the backseat's latest ``command`` (``None``: nothing new) and fly for ``dt`` s, a whole number of
         ticks. While the backseat steers the vehicle flies its latest command; a command with ``control =
         "mission_a"`` hands back for good. A command received before the hand-over is kept, and flown from it."""
-        ticks = 1 if dt == self.tick_s else round(dt * TICK_HZ)
-        if ticks < 1 or not math.isclose(ticks, dt * TICK_HZ, abs_tol=1e-9):
-            raise ValueError(f"act dt = {dt!r} s must be a whole number of {self.tick_s:.6g} s ticks")
-        if self.tick is None:
+        ticks = 1
+        if dt != self.tick_s:
+            ticks = round(dt * TICK_HZ)
+            if ticks < 1 or not math.isclose(ticks, dt * TICK_HZ, abs_tol=1e-9):
+                raise ValueError(f"act dt = {dt!r} s must be a whole number of {self.tick_s:.6g} s ticks")
+        tick = self.tick
+        if tick is None:
             raise RuntimeError("act() before the first sense()")
         if command is not None:
             self.command = command
-        if self.phase is Phase.BACKSEAT and self.command is not None:
-            if self.command.control == "mission_a":
+        flying = self.command
+        if self.phase is Phase.BACKSEAT and flying is not None:
+            if flying.control == "mission_a":
                 self.phase = Phase.RETURN
-            else:
-                self.steering = Steering(self.command.heading, self.command.speed, self.command.altitude)
+            elif flying is not self._flown:  # a new command (or the first since the hand-over)
+                self.steering = Steering(flying.heading, flying.speed, flying.altitude)
+                self._flown = flying
         if self.phase is not Phase.BACKSEAT:
             goal = self._start if self.phase is Phase.TRANSIT else self._rendezvous
             self.steering = Steering(self._bearing_to(goal), *self._mission_a)
+            self._flown = None
         s = self.steering
-        tick = self.tick
         self.world.vehicle.step(dt, s.heading, s.speed, s.altitude, (tick.current_north, tick.current_east))
         self._k += ticks
 

@@ -118,6 +118,7 @@ def simulate(
     sink = LogSink(max_ticks, mission.oparea, mission.params.threshold)
     planner: Backseat = make_planner(mission, strategy)  # untouched until it listens: like one started at the hand-over
     declaration: Declaration | None = None
+    every_sink = (sink, *sinks)
     ending: tuple[str, str] | None = None
     while ending is None:
         try:
@@ -136,7 +137,7 @@ def simulate(
         assert tick is not None
         fs.act(command, fs.tick_s)
         steering = fs.phase is Phase.BACKSEAT
-        for each in (sink, *sinks):
+        for each in every_sink:
             each.record(
                 tick,
                 phase=fs.phase.value,
@@ -209,11 +210,18 @@ def _ending(
     box (north_min, north_max, east_min, east_max) m, ``max_ticks`` the run's length."""
     if fs.mission_complete:
         return "rendezvous", f"Mission A reached the rendezvous at t = {tick.t:.1f} s"
-    state = (tick.true_north, tick.true_east, tick.current_north, tick.current_east, tick.nav_north, tick.nav_east)
-    if not all(math.isfinite(v) for v in (*state, 0.0 if tick.conc is None else tick.conc)):
+    isfinite, n, e = math.isfinite, tick.true_north, tick.true_east
+    if not (
+        isfinite(n)
+        and isfinite(e)
+        and isfinite(tick.current_north)
+        and isfinite(tick.current_east)
+        and isfinite(tick.nav_north)
+        and isfinite(tick.nav_east)
+        and (tick.conc is None or isfinite(tick.conc))
+    ):
         return "blew_up", f"non-finite state at t = {tick.t:.1f} s (vehicle, flow or navigation)"
     north_min, north_max, east_min, east_max = box
-    n, e = tick.true_north, tick.true_east
     outside = max(north_min - n, n - north_max, east_min - e, e - east_max)
     if outside > LOST_DISTANCE_M:
         return "lost", f"vehicle {outside:.0f} m outside the simulated box at t = {tick.t:.1f} s"

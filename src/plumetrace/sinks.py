@@ -29,21 +29,35 @@ class TickSink(Protocol):
     ) -> None: ...
 
 
+#: The log's float columns taken from each :class:`~plumetrace.frontseat.Tick`, by the tick's field.
+_TICK_COLUMNS = {
+    "t": "t",
+    "true_north": "true_north",
+    "true_east": "true_east",
+    "north": "nav_north",
+    "east": "nav_east",
+    "heading": "heading",
+    "speed": "speed",
+    "altitude": "altitude",
+    "current_north": "current_north",
+    "current_east": "current_east",
+}
+
+
 class LogSink:
     """The log columns of up to ``capacity`` ticks, one row per :meth:`record`.
 
     ``detect`` is computed as the planner counts a detection: a sample above ``threshold`` (sensor units) with
-    the navigated position inside ``oparea``.
+    the navigated position inside ``oparea``. A row is kept as the tuples it came in (about 0.1 us a tick);
+    :meth:`columns` makes the arrays once, at the end.
     """
 
     def __init__(self, capacity: int, oparea: OpArea, threshold: float) -> None:
         self.oparea = oparea
         self.threshold = threshold
+        self.capacity = capacity
         self.rows = 0
-        self._f64 = {k: np.full(capacity, np.nan) for k, typ in SIM_COLUMNS.items() if pa.types.is_floating(typ)}
-        self._detect = np.zeros(capacity, dtype=bool)
-        self._filaments = np.zeros(capacity, dtype=np.int64)
-        self._text: dict[str, list[str]] = {"phase": [], "behavior": [], "control": []}
+        self._rows: list[tuple[Any, ...]] = []
 
     def record(
         self,
@@ -58,34 +72,40 @@ class LogSink:
     ) -> None:
         """Add the row of ``tick``: who steers (``phase``, ``behavior``, ``control``), the commanded compass
         heading deg, the planner's flow estimate and the declared source (N-E, m/s and m; ``None``: empty)."""
-        k, f = self.rows, self._f64
-        f["t"][k] = tick.t
-        f["true_north"][k], f["true_east"][k] = tick.true_north, tick.true_east
-        f["north"][k], f["east"][k] = tick.nav_north, tick.nav_east
-        f["heading"][k], f["speed"][k], f["altitude"][k] = tick.heading, tick.speed, tick.altitude
-        f["current_north"][k], f["current_east"][k] = tick.current_north, tick.current_east
-        f["cmd_heading"][k] = cmd_heading
-        if tick.conc is not None:
-            f["conc"][k] = tick.conc
-        if flow_ne is not None:
-            f["flow_north"][k], f["flow_east"][k] = flow_ne
-        if declared_ne is not None:
-            f["declared_north"][k], f["declared_east"][k] = declared_ne
-        area = self.oparea
-        self._detect[k] = (
-            tick.conc is not None
-            and tick.conc > self.threshold
+        if self.rows >= self.capacity:
+            raise IndexError(f"the log holds at most {self.capacity} rows")
+        conc, area = tick.conc, self.oparea
+        detect = (
+            conc is not None
+            and conc > self.threshold
             and area.contains(*area.to_planning(tick.nav_north, tick.nav_east))
         )
-        self._filaments[k] = tick.n_filaments
-        self._text["phase"].append(phase)
-        self._text["behavior"].append(behavior)
-        self._text["control"].append(control)
+        self._rows.append((tick, phase, behavior, control, cmd_heading, flow_ne, declared_ne, detect))
         self.rows += 1
 
     def columns(self) -> dict[str, Any]:
         """The recorded rows, column name -> array or list."""
-        n = self.rows
-        out: dict[str, Any] = {name: arr[:n] for name, arr in self._f64.items()}
-        out.update(self._text, detect=self._detect[:n], n_filaments=self._filaments[:n])
+        rows = self._rows
+        ticks = [r[0] for r in rows]
+        index = {name: Tick._fields.index(field) for name, field in _TICK_COLUMNS.items()}
+        nan2 = (np.nan, np.nan)
+        flow = np.array([nan2 if r[5] is None else r[5] for r in rows], dtype=np.float64).reshape(-1, 2)
+        declared = np.array([nan2 if r[6] is None else r[6] for r in rows], dtype=np.float64).reshape(-1, 2)
+        floats = {
+            **{name: np.array([k[i] for k in ticks], dtype=np.float64) for name, i in index.items()},
+            "conc": np.array([np.nan if k.conc is None else k.conc for k in ticks], dtype=np.float64),
+            "flow_north": flow[:, 0].copy(),
+            "flow_east": flow[:, 1].copy(),
+            "cmd_heading": np.array([r[4] for r in rows], dtype=np.float64),
+            "declared_north": declared[:, 0].copy(),
+            "declared_east": declared[:, 1].copy(),
+        }
+        out: dict[str, Any] = {k: floats[k] for k, typ in SIM_COLUMNS.items() if pa.types.is_floating(typ)}
+        out.update(
+            phase=[r[1] for r in rows],
+            behavior=[r[2] for r in rows],
+            control=[r[3] for r in rows],
+            detect=np.array([r[7] for r in rows], dtype=bool),
+            n_filaments=np.array([k.n_filaments for k in ticks], dtype=np.int64),
+        )
         return out

@@ -77,6 +77,7 @@ class Planner:
         self._last_t: float | None = None
         self._counters = {"accepted": 0, "rejected": 0, "commands": 0, "declarations": 0, "cycles_skipped": 0}
         self._percept: Percept | None = None
+        self._flow_ne: tuple[float, float] | None = None  # of the latest percept (read at 9 Hz, made at 1 Hz)
         self._command: Command | None = None
 
     # --- read-only views for loops and sinks -------------------------------------------------------
@@ -98,9 +99,7 @@ class Planner:
     @property
     def flow_ne(self) -> tuple[float, float] | None:
         """The latest cycle's averaged flow estimate, N-E m/s (``None`` before the first one)."""
-        if self.percept is None or self.percept.flow is None:
-            return None
-        return self.mission.oparea.vector_to_ne(*self.percept.flow)
+        return self._flow_ne
 
     @property
     def behaviors(self) -> tuple[str, ...]:
@@ -147,6 +146,7 @@ class Planner:
         if p is None:
             return []
         self._percept = p
+        self._flow_ne = None if p.flow is None else self.mission.oparea.vector_to_ne(*p.flow)
         out: list[OutputMessage] = []
         # the latch: once handed back, Mission A steers and nothing else runs
         winner = self._plan(p, out) if self.hand_back.reason is None else self.hand_back.propose()

@@ -6,6 +6,7 @@ accepted message to :class:`~plumetrace.planner.perception.Perception`. Both are
 
 from __future__ import annotations
 
+import math
 from dataclasses import fields
 
 from plumetrace.planner.messages import Chem, FlowReading, InputMessage, Nav
@@ -21,27 +22,42 @@ MAX_VELOCITY_MPS = 20.0
 _FIELDS = {cls: tuple(f.name for f in fields(cls)) for cls in (Nav, Chem, FlowReading)}
 
 
+def _field_problem(name: str, v: object) -> str | None:
+    """Why field ``name`` = ``v`` of an input message is unusable (``frame`` a flow frame, any other field a finite
+    number or None), or ``None``."""
+    if name == "frame":
+        return None if v in ("earth", "vehicle") else f"flow frame {v!r} must be 'earth' or 'vehicle'"
+    if v is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return f"field {name!r} = {v!r} is not a number"
+    return None if is_finite(v) else f"field {name!r} = {v!r} is not finite"
+
+
 def check_message(m: object, last_t: float | None, mission: Mission, perception: Perception) -> str | None:
     """Why ``m`` cannot be used (not an input message, a field not a finite number, out of range, older than
-    ``last_t`` s, a nav without a position, a vehicle-frame flow without a velocity over ground), or ``None``."""
+    ``last_t`` s, a nav without a position, a vehicle-frame flow without a velocity over ground), or ``None``.
+
+    Runs for every message (about 20 a second in a simulated mission), so the usual case, a field holding a
+    finite float, is decided first."""
     if not isinstance(m, Nav | Chem | FlowReading):
         return f"not a planner input message: {type(m).__name__}"
     for name in _FIELDS.get(type(m)) or [f.name for f in fields(m)]:  # a subclass: its own fields
         v = getattr(m, name)
-        if name == "frame":
-            if v not in ("earth", "vehicle"):
-                return f"flow frame {v!r} must be 'earth' or 'vehicle'"
-        elif v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
-            return f"field {name!r} = {v!r} is not a number"
-        elif v is not None and not is_finite(v):
-            return f"field {name!r} = {v!r} is not finite"
-    if abs(m.t) > MAX_TIME_S:
-        return f"timestamp {m.t} is out of range (|t| <= {MAX_TIME_S:g} s)"
-    speeds = [m.north, m.east] if isinstance(m, FlowReading) else [m.v_north, m.v_east] if isinstance(m, Nav) else []
-    if any(v is not None and abs(v) > MAX_VELOCITY_MPS for v in speeds):
-        return f"velocity component beyond {MAX_VELOCITY_MPS:g} m/s: {speeds}"
-    if last_t is not None and m.t < last_t:
-        return f"timestamp {m.t} is older than the last accepted one ({last_t})"
+        if type(v) is float and name != "frame" and math.isfinite(v):
+            continue
+        problem = _field_problem(name, v)
+        if problem is not None:
+            return problem
+    t = m.t
+    if abs(t) > MAX_TIME_S:
+        return f"timestamp {t} is out of range (|t| <= {MAX_TIME_S:g} s)"
+    if isinstance(m, Nav | FlowReading):
+        a, b = (m.v_north, m.v_east) if isinstance(m, Nav) else (m.north, m.east)
+        if (a is not None and abs(a) > MAX_VELOCITY_MPS) or (b is not None and abs(b) > MAX_VELOCITY_MPS):
+            return f"velocity component beyond {MAX_VELOCITY_MPS:g} m/s: {[a, b]}"
+    if last_t is not None and t < last_t:
+        return f"timestamp {t} is older than the last accepted one ({last_t})"
     if isinstance(m, Nav):
         if (m.v_north is None) != (m.v_east is None):
             return "nav gives only one of v_north and v_east (the velocity over ground needs both)"
