@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from helpers import Driver, Scripted, make_mission
@@ -166,3 +167,31 @@ def test_make_planner_is_the_amp_by_default_and_refuses_unknown_names() -> None:
     assert type(make_planner(m).strategy) is type(AdaptiveMissionPlanner(m).strategy)
     with pytest.raises(ConfigError, match="strategy = 'moth': unknown strategy; known: amp"):
         make_planner(m, "moth")
+
+
+class _Float(float):
+    """A float subclass: checked by the general path, not the fast one for plain floats."""
+
+
+def test_the_first_bad_field_in_field_order_is_the_reason_a_message_is_refused() -> None:
+    inf, nan = float("inf"), float("nan")
+    cases = [
+        (Nav(t=1.0, heading=nan, north=0.0, east=0.0), "field 'heading' = nan is not finite"),
+        (Nav(t=1.0, heading=0.0, north="x", east=inf), "field 'north' = 'x' is not a number"),  # type: ignore[arg-type]
+        (Nav(t=True, heading=nan, north=0.0, east=0.0), "field 't' = True is not a number"),
+        (Nav(t=1.0, heading=0.0, north=0.0, east=0.0, speed=_Float(inf)), "field 'speed' = inf is not finite"),
+        (Chem(t=1.0, value=10**400), "is not finite"),
+        (Chem(t=1.0, value=np.float64(nan)), "field 'value' = np.float64(nan) is not finite"),
+        (FlowReading(t=1.0, north=inf, east=0.0, frame="sky"), "field 'north' = inf is not finite"),  # type: ignore[arg-type]
+        (FlowReading(t=1.0, north=0.1, east=0.1, frame=2.0), "flow frame 2.0 must be 'earth' or 'vehicle'"),  # type: ignore[arg-type]
+        (FlowReading(t=2e9, north=0.1, east=0.1), "timestamp 2000000000.0 is out of range (|t| <= 1e+09 s)"),
+        (Nav(t=1.0, heading=0.0, north=0.0, east=0.0, v_north=25.0), "velocity component beyond 20 m/s: [25.0, None]"),
+        (FlowReading(t=1.0, north=0.0, east=-30.0), "velocity component beyond 20 m/s: [0.0, -30.0]"),
+        (Nav(t=1.0, heading=0.0, north=0.0, east=0.0, v_east=0.1), "nav gives only one of v_north and v_east"),
+        (Nav(t=1.0, heading=0.0, north=0.0), "nav needs north and east, or lat and lon"),
+        (FlowReading(t=1.0, north=0.0, east=0.0, frame="vehicle"), "vehicle-frame flow needs the velocity over"),
+        ("nav", "not a planner input message: str"),
+    ]
+    for message, reason in cases:
+        (out,) = make_planner(make_mission()).handle(message)  # type: ignore[arg-type]
+        assert isinstance(out, Rejected) and reason in out.reason, (message, out)
