@@ -80,6 +80,16 @@ def test_the_trajectory_draws_legs_markers_arrow_and_detections_under_the_track(
     assert dy == pytest.approx(0.0, abs=1e-12) and dx > 0  # toward east: to the right
 
 
+def test_the_trajectory_legend_lies_beside_the_axes() -> None:
+    fig = trajectory_figure(straight_log(), None, source=(30.0, 1.0), home=(0.0, 0.0), rendezvous=(-5.0, 0.0))
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw(renderer)  # the constrained layout, as saved
+    (legend,) = fig.legends
+    box, axes = legend.get_window_extent(renderer), fig.axes[0].get_window_extent(renderer)
+    assert box.x0 > axes.x1 and box.x1 <= fig.bbox.x1  # right of the track, inside the figure
+    assert "track-in" in [t.get_text() for t in legend.get_texts()]
+
+
 def test_the_trajectory_of_a_minimal_log_has_one_track() -> None:
     log = {"t": np.arange(5.0), "north": np.arange(5.0), "east": np.zeros(5), "detect": np.zeros(5, bool)}
     labels = [line.get_label() for line in trajectory_figure(log, None).axes[0].get_lines()]

@@ -82,7 +82,7 @@ def mean_flow(log: Mapping[str, Any]) -> tuple[float, float, str] | None:
 def masked_track(x: np.ndarray, y: np.ndarray, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The rows of the track (``x``, ``y``) where ``sel`` holds, each run of them followed by one gap (x NaN):
     the line ``np.where(sel, x, nan), y`` draws, with one vertex per gap instead of one per row outside ``sel``
-    (fewer vertices to draw and for the legend to avoid)."""
+    (fewer vertices to draw)."""
     after_run = np.r_[False, sel[:-1]] & ~sel
     rows = np.flatnonzero(sel | after_run)
     return np.where(sel[rows], x[rows], np.nan), y[rows]
@@ -106,7 +106,7 @@ def trajectory_figure(
     the log has no ``behavior``), Mission A's inbound and return legs in two styles, the true track (thin, when
     present), detections as small crosses under the track, the start of Mission B and the declared source as
     circles, the true ``source`` [north, east] as a star, ``home`` and ``rendezvous`` [north, east] as a square
-    and a triangle, and an arrow of the mean flow (toward) with its speed.
+    and a triangle, and an arrow of the mean flow (toward) with its speed; the legend stands beside the axes.
     ``frame`` is ``"ne"`` (East to the right, North up) or ``"planning"`` (x right, y down, as in the paper).
     """
     if frame not in ("ne", "planning"):
@@ -178,7 +178,7 @@ def trajectory_figure(
     if flow is not None:
         _flow_arrow(ax, flow, frame, oparea)
     ax.grid(True, lw=0.3, alpha=0.6)
-    ax.legend(loc="best", fontsize=8, framealpha=0.85).set_in_layout(False)  # inside the axes: no margin to make
+    fig.legend(loc="outside right upper", fontsize=8, framealpha=0.85)  # beside the axes: it never hides the track
     if title:
         ax.set_title(title)
     if out is not None:
