@@ -120,7 +120,12 @@ def build_world(
 
 
 def check_world(spec: WorldSpec, domain: tuple[float, float, float, float], source: str | None = None) -> None:
-    """Run the world constructors' own range checks now, so that a bad file is refused before anything runs."""
+    """Run the world constructors' own range checks now, so that a bad file is refused before anything runs.
+
+    The meandering flow is built without its own spin-up (its ``spinup_s`` is never a file's: see ``_SUPPLIED``):
+    the spin-up checks nothing, and takes about 0.1 s on the default scenario's grid."""
+    if spec.flow_kind == "meander":
+        spec = dataclasses.replace(spec, flow_options={**spec.flow_options, "spinup_s": 0.0})
     try:
         build_world(spec, domain, spec.source, 0.0, 0)
     except ConfigError as exc:
