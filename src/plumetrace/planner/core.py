@@ -131,10 +131,11 @@ class Planner:
         self._last_t = t
         self._counters["accepted"] += 1
         times, skipped = self.clock.due(t)
-        self._counters["cycles_skipped"] += skipped
         out: list[OutputMessage] = []
-        for k, t_cycle in enumerate(times):
-            out.extend(self._cycle(t_cycle, skipped if k == 0 else 0))
+        if times:  # one message in about twenty at 1 Hz planning (skipped > 0 only with a cycle due)
+            self._counters["cycles_skipped"] += skipped
+            for k, t_cycle in enumerate(times):
+                out.extend(self._cycle(t_cycle, skipped if k == 0 else 0))
         ingest(message, self.mission, self.perception)
         for watchdog in self.watchdogs:
             watchdog.observe(message)

@@ -38,13 +38,13 @@ def check_message(m: object, last_t: float | None, mission: Mission, perception:
     """Why ``m`` cannot be used (not an input message, a field not a finite number, out of range, older than
     ``last_t`` s, a nav without a position, a vehicle-frame flow without a velocity over ground), or ``None``.
 
-    Runs for every message (about 20 a second in a simulated mission), so the usual case, a field holding a
-    finite float, is decided first."""
+    Runs for every message (about 20 a second in a simulated mission), so the usual cases, a field holding a
+    finite float or None, are decided first."""
     if not isinstance(m, Nav | Chem | FlowReading):
         return f"not a planner input message: {type(m).__name__}"
     for name in _FIELDS.get(type(m)) or [f.name for f in fields(m)]:  # a subclass: its own fields
         v = getattr(m, name)
-        if type(v) is float and name != "frame" and math.isfinite(v):
+        if name != "frame" and (v is None or (type(v) is float and math.isfinite(v))):
             continue
         problem = _field_problem(name, v)
         if problem is not None:
