@@ -10,7 +10,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 
-from plumetrace.plots import mean_flow, mission_a_legs, trajectory_figure
+from plumetrace.plots import masked_track, mean_flow, mission_a_legs, trajectory_figure
 from plumetrace.replay import write_replay
 
 
@@ -36,6 +36,27 @@ def test_mission_a_legs_split_at_the_amp() -> None:
     assert only[1].all() and not only[0].any() and not only[2].any()
 
 
+def _segments(x: np.ndarray, y: np.ndarray) -> list[list[tuple[float, float]]]:
+    """The pieces a line through (x, y) is drawn in: runs of points with a finite x."""
+    pieces: list[list[tuple[float, float]]] = [[]]
+    for a, b in zip(x, y, strict=True):
+        if np.isfinite(a):
+            pieces[-1].append((float(a), float(b)))
+        elif pieces[-1]:
+            pieces.append([])
+    return [p for p in pieces if p]
+
+
+def test_a_masked_track_draws_the_pieces_of_the_nan_masked_line_with_one_gap_each() -> None:
+    rng = np.random.default_rng(3)
+    x, y = rng.normal(size=200), rng.normal(size=200)
+    for sel in (rng.random(200) < 0.3, np.arange(200) >= 150, np.arange(200) < 1, np.ones(200, bool)):
+        mx, my = masked_track(x, y, sel)
+        assert _segments(mx, my) == _segments(np.where(sel, x, np.nan), y)
+        runs = int((sel & ~np.r_[False, sel[:-1]]).sum())
+        assert mx.size == sel.sum() + runs - (1 if sel[-1] else 0)  # one gap after every run but a final one
+
+
 def test_mean_flow_prefers_the_true_current() -> None:
     log = straight_log()
     assert mean_flow(log) == (0.0, pytest.approx(0.1), "true current")
@@ -57,6 +78,16 @@ def test_the_trajectory_draws_legs_markers_arrow_and_detections_under_the_track(
     arrow = next(a for a in ax.texts if a.arrow_patch is not None)
     dx, dy = arrow.xy[0] - arrow.xyann[0], arrow.xy[1] - arrow.xyann[1]
     assert dy == pytest.approx(0.0, abs=1e-12) and dx > 0  # toward east: to the right
+
+
+def test_the_trajectory_legend_lies_beside_the_axes() -> None:
+    fig = trajectory_figure(straight_log(), None, source=(30.0, 1.0), home=(0.0, 0.0), rendezvous=(-5.0, 0.0))
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw(renderer)  # the constrained layout, as saved
+    (legend,) = fig.legends
+    box, axes = legend.get_window_extent(renderer), fig.axes[0].get_window_extent(renderer)
+    assert box.x0 > axes.x1 and box.x1 <= fig.bbox.x1  # right of the track, inside the figure
+    assert "track-in" in [t.get_text() for t in legend.get_texts()]
 
 
 def test_the_trajectory_of_a_minimal_log_has_one_track() -> None:
