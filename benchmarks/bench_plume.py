@@ -111,15 +111,15 @@ def bench_update_kernel(n_live: int, repeats: int) -> float:
     n = plume.n_filaments
     fields = [getattr(plume, k)[:n].copy() for k in ("_north", "_east", "_z", "_age", "_id")]
     g = flow.grid()
+    p = plume._params.copy()  # as the last step set them, with a short dt and no removal
+    p[_kernels.P_DT], p[_kernels.P_FLOOR] = 1e-3, 0.0
+    p[[_kernels.P_NORTH_MIN, _kernels.P_NORTH_MAX, _kernels.P_EAST_MIN, _kernels.P_EAST_MAX]] = -1e9, 1e9, -1e9, 1e9
     steps = max(1, int(2e6 // n))
 
     def run() -> None:
         north, east, z, age, ids = (f.copy() for f in fields)
         for s in range(steps):
-            _kernels.update_filaments(
-                n, north, east, z, age, ids, s, 1e-3, plume.sigma_h, plume.kz, plume.r0**2, plume.gamma, 1.0, 0.0,
-                math.inf, -1e9, 1e9, -1e9, 1e9, g.north0, g.east0, g.d_north, g.d_east, g.v_north, g.v_east,
-            )  # fmt: skip
+            _kernels.update_filaments(n, north, east, z, age, ids, s, p, g.v_north, g.v_east)
 
     run()
     return steps * n / median_time(run, repeats)

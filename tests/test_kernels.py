@@ -47,7 +47,8 @@ def test_interpolation_matches_reference(seed: int) -> None:
     north = rng.uniform(-60.0, 60.0, 500)  # also outside the grid: clamped
     east = rng.uniform(-20.0, 80.0, 500)
     out_n, out_e = np.empty(500), np.empty(500)
-    kernels.interp_points(north, east, *grid, out_n, out_e)
+    n0, e0, dn, de, u, v = grid
+    kernels.interp_points(north, east, n0, e0, 1.0 / dn, 1.0 / de, u, v, out_n, out_e)
     ref_n, ref_e = ref_interp(north, east, grid)
     np.testing.assert_allclose(out_n, ref_n, rtol=1e-13, atol=1e-16)
     np.testing.assert_allclose(out_e, ref_e, rtol=1e-13, atol=1e-16)
@@ -59,25 +60,38 @@ def stream_normals(step_key: int, ids: np.ndarray) -> np.ndarray:
     return np.array([[_stream.normal(key, j, 3) for key in keys] for j in range(3)])
 
 
-@pytest.mark.parametrize("seed", range(3))
-def test_filament_update_matches_reference(seed: int) -> None:
+def update_params(dt, sigma_h, kz, r0_sq, gamma, amp, floor, top, box, grid) -> np.ndarray:
+    """The update's parameter array, by the kernels' P_* indices."""
+    p = np.empty(kernels.N_PARAMS)
+    p[[kernels.P_DT, kernels.P_SIGMA_H, kernels.P_KZ, kernels.P_R0_SQ, kernels.P_GAMMA]] = dt, sigma_h, kz, r0_sq, gamma
+    p[[kernels.P_AMPLITUDE, kernels.P_FLOOR, kernels.P_TOP]] = amp, floor, top
+    p[[kernels.P_NORTH_MIN, kernels.P_NORTH_MAX, kernels.P_EAST_MIN, kernels.P_EAST_MAX]] = box
+    p[[kernels.P_GRID_NORTH0, kernels.P_GRID_EAST0]] = grid[:2]
+    p[[kernels.P_GRID_INV_D_NORTH, kernels.P_GRID_INV_D_EAST]] = 1.0 / grid[2], 1.0 / grid[3]
+    p[kernels.P_UNIFORM] = 0.0
+    return p
+
+
+@pytest.mark.parametrize(("seed", "parallel", "uniform"), [(0, False, False), (1, False, True), (2, True, False)])
+def test_filament_update_matches_reference(seed: int, parallel: bool, uniform: bool) -> None:
+    """Serial and parallel kernels, a gridded flow and a uniform one (not interpolated), against NumPy."""
     rng = np.random.default_rng(seed)
-    n, cap = 3000, 3500
-    grid = random_grid(rng)
-    north, east, z, age = (np.zeros(cap) for _ in range(4))
-    ids = np.zeros(cap, dtype=np.int64)
-    north[:n] = rng.uniform(-40.0, 40.0, n)
-    east[:n] = rng.uniform(5.0, 60.0, n)
-    z[:n] = rng.uniform(0.0, 4.0, n)
-    age[:n] = rng.uniform(0.0, 3000.0, n)
-    ids[:n] = rng.permutation(10 * n)[:n]
+    n = 3000
+    grid = (0.0, 0.0, 1.0, 1.0, np.full((2, 2), 0.07), np.full((2, 2), -0.05)) if uniform else random_grid(rng)
+    north = rng.uniform(-40.0, 40.0, n)
+    east = rng.uniform(5.0, 60.0, n)
+    z = rng.uniform(0.0, 4.0, n)
+    age = rng.uniform(0.0, 3000.0, n)
+    age[::50] = kernels.DEAD  # holes are skipped
+    ids = rng.permutation(10 * n)[:n].astype(np.int64)
     step_key = 0x1234_5678_9ABC_DEF0 + seed
     dt, sigma_h, kz, r0_sq, gamma, amp, floor, top = 0.7, 0.3, 0.2, 0.01, 2.5e-3, 0.05, 0.02, 3.0
     box = (-35.0, 35.0, 10.0, 55.0)
-    s0 = (north[:n].copy(), east[:n].copy(), z[:n].copy(), age[:n].copy(), ids[:n].copy())
-    live = kernels.update_filaments(
-        n, north, east, z, age, ids, step_key, dt, sigma_h, kz, r0_sq, gamma, amp, floor, top, *box, *grid
-    )
+    s0 = (north.copy(), east.copy(), z.copy(), age.copy(), ids.copy())
+    update = kernels.update_filaments_parallel if parallel else kernels.update_filaments
+    params = update_params(dt, sigma_h, kz, r0_sq, gamma, amp, floor, top, box, grid)
+    params[kernels.P_UNIFORM] = float(uniform)
+    dead, age_lo, age_hi = update(n, north, east, z, age, ids, step_key, params, grid[4], grid[5])
 
     # reference
     xi = stream_normals(step_key, s0[4])
@@ -88,14 +102,23 @@ def test_filament_update_matches_reference(seed: int) -> None:
     rz = np.where(rz > top, 2 * top - rz, rz)
     ra = s0[3] + dt
     rp = amp / (r0_sq + gamma * ra) ** 1.5
-    keep = (rp >= floor) & (rn >= box[0]) & (rn <= box[1]) & (re >= box[2]) & (re <= box[3])
-    assert 0 < keep.sum() < n  # both removal causes and survivors are exercised
-    assert (rp < floor).any() and ((rn < box[0]) | (re > box[3])).any()
-    assert live == keep.sum()
+    was = s0[3] >= 0.0
+    keep = was & (rp >= floor) & (rn >= box[0]) & (rn <= box[1]) & (re >= box[2]) & (re <= box[3])
+    assert 0 < keep.sum() < was.sum()  # both removal causes and survivors are exercised
+    assert (was & (rp < floor)).any() and (was & ((rn < box[0]) | (re > box[3]))).any()
+    assert dead == (was & ~keep).sum()
+    assert (age_lo, age_hi) == (ra[keep].min(), ra[keep].max())
     for got, want in ((north, rn), (east, re), (z, rz), (age, ra)):
-        np.testing.assert_allclose(got[:live], want[keep], rtol=1e-12, atol=1e-12)
-    np.testing.assert_array_equal(ids[:live], s0[4][keep])  # the survivors keep their order and ids
-    assert np.all(z[:live] >= 0.0) and np.all(z[:live] <= top)
+        np.testing.assert_allclose(got[keep], want[keep], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(age[~keep], kernels.DEAD)  # the dead and the holes are holes
+    np.testing.assert_array_equal(ids, s0[4])
+    assert np.all(z[keep] >= 0.0) and np.all(z[keep] <= top)
+    # closing the holes keeps the survivors in order
+    live = kernels.compact_filaments(n, north, east, z, age, ids)
+    assert live == keep.sum()
+    np.testing.assert_array_equal(ids[:live], s0[4][keep])
+    np.testing.assert_allclose(north[:live], rn[keep], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(age[:live], ra[keep])
 
 
 R0_SQ, GAMMA, AMP = 0.0025, 1e-3, 5e-5  # m^2, m^2/s, sensor units m^3: peaks from about 1 down below 1e-7
@@ -141,9 +164,11 @@ def cell_buffers(n: int, min_cell: float, max_cells: int | None = None) -> dict[
 def build(f: dict[str, np.ndarray], min_cell: float, max_cells: int | None = None) -> dict[str, np.ndarray]:
     n = f["north"].size
     b = cell_buffers(n, min_cell, max_cells)
+    live = f["age"][f["age"] >= 0.0]
+    age_lo, age_hi = (live.min(), live.max()) if live.size else (math.inf, -math.inf)
     cells.build_cells(
-        n, *(np.ascontiguousarray(f[k]) for k in ("north", "east", "z", "age")), R0_SQ, GAMMA, AMP, CUTOFF_LEVEL,
-        NORTH0, EAST0, min_cell, b["meta"], b["start"], b["cell_of"], b["box"], b["table"],
+        n, *(np.ascontiguousarray(f[k]) for k in ("north", "east", "z", "age")), age_lo, age_hi, R0_SQ, GAMMA, AMP,
+        CUTOFF_LEVEL, NORTH0, EAST0, min_cell, b["meta"], b["start"], b["cell_of"], b["box"], b["table"],
     )  # fmt: skip
     return b
 
@@ -155,8 +180,10 @@ def binned_query(
     lists = (b["meta"], b["start"], b["box"], b["table"])
     if scalar:
         return np.array([cells.query_point(a, c, d, *lists) for a, c, d in zip(pn, pe, pz, strict=True)])
-    out = np.empty(pn.size)
+    out, out_parallel = np.empty(pn.size), np.empty(pn.size)
     cells.query_points(pn, pe, pz, out, *lists)
+    cells.query_points_parallel(pn, pe, pz, out_parallel, *lists)
+    np.testing.assert_array_equal(out_parallel, out)
     return out
 
 
@@ -292,9 +319,13 @@ def test_cell_build_matches_reference(seed: int, n: int, min_cell: float) -> Non
         f["age"][0] = 10.0
         f.update(derived(f["age"]))
     assert (f["cut2"] == 0.0).any() or n == 1  # some filaments contribute nothing: left out
-    got = build(f, min_cell)
-    live = f["cut2"] > 0.0
-    r2 = R0_SQ + GAMMA * f["age"][live]
+    holes = f["north"].copy()
+    if n > 1:
+        f["age"][::7], holes[::7] = kernels.DEAD, 1e9  # holes are left out wherever they are
+        f.update(derived(f["age"]))
+        f["cut2"][::7] = 0.0
+    got = build({**f, "north": holes}, min_cell)
+    r2 = R0_SQ + GAMMA * f["age"][f["age"] >= 0.0]  # the cell side follows every live filament's age
     cell = got["meta"][2]
     want_cell = max(math.sqrt(cells.cut2_max(r2.min(), r2.max(), AMP, CUTOFF_LEVEL)) / cells.REACH, min_cell)
     assert cell == pytest.approx(want_cell, rel=1e-11)

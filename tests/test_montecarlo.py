@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
+import numba
 import pyarrow.parquet as pq
 import pytest
 
@@ -392,6 +393,24 @@ def test_a_row_says_declared_correct_or_false(tmp_path, error, declared, correct
     assert (row["T_D"], row["D3"], row["cycles"], row["status"]) == (30.0, 60.0, 1, "ok")
     assert row["distance_m"] == pytest.approx(9.0)  # 5 m + 4 m flown while control = amp
     assert row["strategy"] == "amp"
+
+
+def test_a_worker_flies_its_mission_on_one_thread(tmp_path, monkeypatch) -> None:
+    """Workers share the cores: inside run_mission the world's kernels may use one thread, and only there."""
+    from plumetrace.montecarlo import worker
+    from plumetrace.world.threads import thread_limit
+
+    seen = []
+
+    def fake_simulate(scenario, seed):
+        seen.append(thread_limit())
+        return _fake_result(5.0)
+
+    monkeypatch.setattr(worker, "simulate", fake_simulate)
+    e = load_experiment(write_experiment(tmp_path))
+    assert run_mission(make_task(e, e.missions()[0]))["status"] == "ok"
+    assert seen == [1]
+    assert thread_limit() == numba.config.NUMBA_NUM_THREADS
 
 
 def test_wilson_interval_and_mcnemar() -> None:

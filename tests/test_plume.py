@@ -228,15 +228,14 @@ def test_bad_parameters_are_refused_with_their_name() -> None:
 
 
 _THREADS_SCRIPT = """
-import hashlib, json, numba, numpy as np
+import hashlib, json, numpy as np
 from plumetrace.world.flow import MeanderingFlow
 from plumetrace.world.plume import FilamentPlume, spin_up
 out = {}
 for threads in (1, 2, 4):
-    numba.set_num_threads(threads)
     box = (-150.0, 150.0, -150.0, 150.0)
     flow = MeanderingFlow(box, 4, spinup_s=300.0)
-    plume = FilamentPlume(flow, (60.0, -60.0), box, 5, release_rate=20.0)
+    plume = FilamentPlume(flow, (60.0, -60.0), box, 5, release_rate=20.0, threads=threads)
     spin_up(plume, flow, 700.0, 1.0)
     f = plume.filaments()
     grid = plume.concentration_grid(np.linspace(-150, 150, 61), np.linspace(-150, 150, 61), 0.5)
@@ -248,8 +247,8 @@ print(json.dumps(out))
 
 
 def test_the_plume_is_the_same_on_any_number_of_threads() -> None:
-    """1, 2 and 4 numba threads (4 on any machine: NUMBA_NUM_THREADS is set for the subprocess) give the same
-    filaments and the same concentrations, bit for bit."""
+    """1 thread (the serial kernels), 2 and 4 (the parallel ones; 4 on any machine: NUMBA_NUM_THREADS is set for
+    the subprocess) give the same filaments and the same concentrations, bit for bit."""
     env = {**os.environ, "NUMBA_NUM_THREADS": "4"}
     run = subprocess.run([sys.executable, "-c", _THREADS_SCRIPT], env=env, capture_output=True, text=True, check=True)
     out = json.loads(run.stdout)

@@ -1,8 +1,8 @@
 """One mission, as a worker process runs it: a picklable task in, one result row (a dict) out.
 
 :func:`run_mission` never raises for a failing mission: an exception inside the simulation becomes an
-``error`` row with its text and traceback. The rows are plain JSON-able dicts (see
-:mod:`plumetrace.montecarlo.schema` for the columns).
+``error`` row with its text and traceback. A mission's kernels run on one thread (the workers share the cores).
+The rows are plain JSON-able dicts (see :mod:`plumetrace.montecarlo.schema` for the columns).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from plumetrace.montecarlo.draws import Draws
 from plumetrace.montecarlo.experiment import MissionKey
 from plumetrace.scenario import Scenario
 from plumetrace.sim import SimResult, simulate
+from plumetrace.world.threads import limit_threads
 
 #: Simulator endings that are not a result but a failure of the simulation itself.
 FAILED_SIM_STATUSES = ("blew_up",)
@@ -106,7 +107,8 @@ def run_mission(task: MissionTask) -> dict[str, Any]:
     """Fly one mission and return its row; an exception becomes an ``error`` row (the experiment goes on)."""
     t0 = time.perf_counter()
     try:
-        result = simulate(task.scenario, task.draws.world_seed)
+        with limit_threads(1):  # one core per worker: the workers already share the machine's cores
+            result = simulate(task.scenario, task.draws.world_seed)
         return result_row(task, result)
     except Exception as exc:
         return error_row(task, f"{type(exc).__name__}: {exc}", traceback.format_exc(), time.perf_counter() - t0)

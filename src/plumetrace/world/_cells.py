@@ -10,9 +10,10 @@ adds its terms do not either. ``meta`` = [north0, east0, cell, 1 / cell, I0, J0,
 north, east, z, cut2, 1/(2 R^2), peak. ``cell_box`` rows (one per cell): the lowest and highest z of its
 filaments and their largest cut2.
 
-- :func:`cut2_max`: the largest squared cut-off distance of filaments whose R^2 lies in a range.
+- :func:`cut2_max`, :func:`cell_side`: the largest squared cut-off distance of filaments whose R^2 lies in a
+  range, and the cell side it asks for.
 - :func:`build_cells`: counting sort of the filaments into the cells, with the per-filament values a query needs.
-- :func:`query_point`, :func:`query_points`: concentration at one or many points.
+- :func:`query_point`, ``query_points``, ``query_points_parallel``: concentration at one or many points.
 """
 
 from __future__ import annotations
@@ -21,7 +22,9 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from numba import float64, int64, njit, void
+from numba import float64, int64, njit, prange, void
+
+from plumetrace.world._kernels import serial_and_parallel
 
 FArray = npt.NDArray[np.float64]
 IArray = npt.NDArray[np.int64]
@@ -50,13 +53,26 @@ def cut2_max(r2_lo: float, r2_hi: float, amplitude: float, cutoff_level: float) 
     return 2.0 * r2 * math.log(pk / cutoff_level) if pk > cutoff_level else 0.0
 
 
-@njit(void(int64, _A, _A, _A, _A, _F, _F, _F, _F, _F, _F, _F, _A, _I, _I, _A2, _A2), cache=True)
+@njit(_F(_F, _F, _F, _F, _F, _F, _F), cache=True)
+def cell_side(
+    age_lo: float, age_hi: float, r0_sq: float, gamma: float, amplitude: float, cutoff_level: float, min_cell: float
+) -> float:
+    """Cell side (m) for filaments of ages in [age_lo, age_hi] (s): their largest cut-off / REACH, >= ``min_cell``."""
+    if not age_lo <= age_hi:  # no filaments
+        return min_cell
+    c2 = cut2_max(r0_sq + gamma * age_lo, r0_sq + gamma * age_hi, amplitude, cutoff_level)
+    return max(math.sqrt(c2 * (1.0 + 1e-12)) / REACH, min_cell)
+
+
+@njit(void(int64, _A, _A, _A, _A, _F, _F, _F, _F, _F, _F, _F, _F, _F, _A, _I, _I, _A2, _A2), cache=True)
 def build_cells(
     n: int,
     north: FArray,
     east: FArray,
     z: FArray,
     age: FArray,
+    age_lo: float,
+    age_hi: float,
     r0_sq: float,
     gamma: float,
     amplitude: float,
@@ -70,35 +86,32 @@ def build_cells(
     cell_box: FArray,
     table: FArray,
 ) -> None:
-    """Counting sort of the first ``n`` filaments into the cells (see above); fills ``meta``.
+    """Counting sort of the filaments in slots [0, n) into the cells (see above); fills ``meta``.
 
     A filament of age a (s) has R^2 = r0_sq + gamma * a (m^2, m^2/s) and peak amplitude / R^3 (sensor units);
-    those whose peak is not above ``cutoff_level`` contribute nothing anywhere and are left out. The cell side
-    is the largest cut-off distance of the others' range of R^2 (:func:`cut2_max`) / REACH, at least
-    ``min_cell`` (m). Afterwards the filaments of cell c are ``table[cell_start[c]:cell_start[c + 1]]`` and
+    holes (negative age) and filaments whose peak is not above ``cutoff_level`` contribute nothing anywhere and
+    are left out. The cell side is the largest cut-off distance (:func:`cut2_max`) over the live filaments'
+    ages [age_lo, age_hi] (s) / REACH, at least ``min_cell`` (m): it depends on the plume, not on the filaments
+    sorted. Afterwards the filaments of cell c are ``table[cell_start[c]:cell_start[c + 1]]`` and
     ``cell_box[c]`` bounds them. ``cell_of`` is scratch of at least n entries, ``table`` has at least n rows,
     ``cell_start`` at least one entry more than ``cell_box`` has rows, and ``cell_box`` must have a row for
     every cell of the block (raises ``ValueError`` if not).
     """
     lo_n, hi_n, lo_e, hi_e = math.inf, -math.inf, math.inf, -math.inf
-    r2_lo, r2_hi = math.inf, 0.0
     for k in range(n):
-        r2 = r0_sq + gamma * age[k]
-        if amplitude / (r2 * math.sqrt(r2)) > cutoff_level:
+        a = age[k]
+        r2 = r0_sq + gamma * a
+        if a >= 0.0 and amplitude / (r2 * math.sqrt(r2)) > cutoff_level:
             cell_of[k] = 0
             lo_n = min(lo_n, north[k])
             hi_n = max(hi_n, north[k])
             lo_e = min(lo_e, east[k])
             hi_e = max(hi_e, east[k])
-            r2_lo = min(r2_lo, r2)
-            r2_hi = max(r2_hi, r2)
         else:
             cell_of[k] = -1
-    if r2_hi == 0.0:  # nothing to sort: one empty cell
-        cell = min_cell
+    cell = cell_side(age_lo, age_hi, r0_sq, gamma, amplitude, cutoff_level, min_cell)
+    if lo_n > hi_n:  # nothing to sort: one empty cell
         lo_n, hi_n, lo_e, hi_e = north0, north0, east0, east0
-    else:
-        cell = max(math.sqrt(cut2_max(r2_lo, r2_hi, amplitude, cutoff_level) * (1.0 + 1e-12)) / REACH, min_cell)
     inv_cell = 1.0 / cell
     i0 = math.floor((lo_n - north0) * inv_cell)
     j0 = math.floor((lo_e - east0) * inv_cell)
@@ -189,8 +202,10 @@ def query_point(
     return total
 
 
-@njit(void(_A, _A, _A, _A, _A, _I, _A2, _A2), cache=True)
-def query_points(
+_QUERIES_SIG = void(_A, _A, _A, _A, _A, _I, _A2, _A2)
+
+
+def _query_points(
     q_north: FArray,
     q_east: FArray,
     q_z: FArray,
@@ -201,5 +216,8 @@ def query_points(
     table: FArray,
 ) -> None:
     """:func:`query_point` at each point of ``q_north``, ``q_east``, ``q_z`` (m), into ``out`` (sensor units)."""
-    for p in range(q_north.shape[0]):
+    for p in prange(q_north.shape[0]):
         out[p] = query_point(q_north[p], q_east[p], q_z[p], meta, cell_start, cell_box, table)
+
+
+query_points, query_points_parallel = serial_and_parallel(_QUERIES_SIG, _query_points)

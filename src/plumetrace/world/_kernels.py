@@ -9,7 +9,9 @@ callers: metres, seconds, m/s; the plume's concentrations are sensor units.
   grid's edges, i.e. constant outside it).
 - :func:`set_bilinear`, :func:`advance_meander`: the Farrell flow field, its coloured-noise boundary values
   and its sub-steps.
-- :func:`update_filaments`: advection, dispersion, growth and removal (in-place compaction) of filaments.
+- ``update_filaments``, ``update_filaments_parallel``: advection, dispersion, growth and removal of filaments (a
+  dead one leaves a hole), serial or on numba's threads (:func:`serial_and_parallel` compiles both from one
+  source); :func:`compact_filaments` closes the holes.
 
 The cell list and the concentration queries are in :mod:`plumetrace.world._cells`.
 """
@@ -17,10 +19,13 @@ The cell list and the concentration queries are in :mod:`plumetrace.world._cells
 from __future__ import annotations
 
 import math
+import types
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from numba import boolean, float64, int64, njit, uint64, void
+from numba import boolean, float64, int64, njit, prange, uint64, void
 from numba.core.types import UniTuple
 
 from plumetrace.world import _stream
@@ -34,39 +39,35 @@ _I = int64[::1]
 _F = float64
 
 
-@njit(UniTuple(_F, 2)(_F, _F, _F, _F, _F, _F, _A2, _A2), cache=True)
+@njit(UniTuple(_F, 2)(_F, _F, _F, _F, _F, _F, _A2, _A2), cache=True, inline="always")
 def interp_point(
     north: float,
     east: float,
     north0: float,
     east0: float,
-    d_north: float,
-    d_east: float,
+    inv_d_north: float,
+    inv_d_east: float,
     u: FArray,
     v: FArray,
 ) -> tuple[float, float]:
     """Bilinear (v_north, v_east) in m/s at (north, east) (m) on a grid whose node [0, 0] is (north0, east0).
 
-    ``d_north``, ``d_east``: node spacing (m). Outside the grid the nearest edge value is used.
+    ``inv_d_north``, ``inv_d_east``: 1 / node spacing (1/m); at least 2 nodes per axis. Outside the grid the
+    nearest edge value is used.
     """
     nn, ne = u.shape
-    i, j, wi, wj = 0, 0, 0.0, 0.0
-    if nn > 1:
-        fi = min(max((north - north0) / d_north, 0.0), nn - 1.0)
-        i = min(int(fi), nn - 2)
-        wi = fi - i
-    if ne > 1:
-        fj = min(max((east - east0) / d_east, 0.0), ne - 1.0)
-        j = min(int(fj), ne - 2)
-        wj = fj - j
-    i1 = min(i + 1, nn - 1)
-    j1 = min(j + 1, ne - 1)
+    fi = min(max((north - north0) * inv_d_north, 0.0), nn - 1.0)
+    i = min(int(fi), nn - 2)
+    wi = fi - i
+    fj = min(max((east - east0) * inv_d_east, 0.0), ne - 1.0)
+    j = min(int(fj), ne - 2)
+    wj = fj - j
     a = (1.0 - wi) * (1.0 - wj)
     b = (1.0 - wi) * wj
     c = wi * (1.0 - wj)
     d = wi * wj
-    un = a * u[i, j] + b * u[i, j1] + c * u[i1, j] + d * u[i1, j1]
-    ve = a * v[i, j] + b * v[i, j1] + c * v[i1, j] + d * v[i1, j1]
+    un = a * u[i, j] + b * u[i, j + 1] + c * u[i + 1, j] + d * u[i + 1, j + 1]
+    ve = a * v[i, j] + b * v[i, j + 1] + c * v[i + 1, j] + d * v[i + 1, j + 1]
     return un, ve
 
 
@@ -76,8 +77,8 @@ def interp_points(
     east: FArray,
     north0: float,
     east0: float,
-    d_north: float,
-    d_east: float,
+    inv_d_north: float,
+    inv_d_east: float,
     u: FArray,
     v: FArray,
     out_north: FArray,
@@ -85,7 +86,7 @@ def interp_points(
 ) -> None:
     """:func:`interp_point` at every point of ``north``, ``east`` (m), written into the two outputs (m/s)."""
     for k in range(north.shape[0]):
-        a, b = interp_point(north[k], east[k], north0, east0, d_north, d_east, u, v)
+        a, b = interp_point(north[k], east[k], north0, east0, inv_d_north, inv_d_east, u, v)
         out_north[k] = a
         out_east[k] = b
 
@@ -190,13 +191,28 @@ def advance_meander(
     return vmax
 
 
-_UPDATE_SIG = int64(
-    int64, _A, _A, _A, _A, _I, uint64, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _A2, _A2,
-)  # fmt: skip
+# The update's scalar parameters, by index into its float64 array ``p`` (units as in :func:`update_filaments`).
+P_DT, P_SIGMA_H, P_KZ, P_R0_SQ, P_GAMMA, P_AMPLITUDE, P_FLOOR, P_TOP = range(8)
+P_NORTH_MIN, P_NORTH_MAX, P_EAST_MIN, P_EAST_MAX = range(8, 12)
+P_GRID_NORTH0, P_GRID_EAST0, P_GRID_INV_D_NORTH, P_GRID_INV_D_EAST, P_UNIFORM = range(12, 17)
+N_PARAMS = 17
+DEAD = -1.0
+"""The age that marks a dead filament's slot (a hole) until :func:`compact_filaments` removes it."""
 
 
-@njit(_UPDATE_SIG, cache=True)
-def update_filaments(
+_UPDATE_SIG = UniTuple(_F, 3)(int64, _A, _A, _A, _A, _I, uint64, _A, _A2, _A2)
+
+
+def serial_and_parallel(signature: Any, kernel: Callable[..., Any]) -> tuple[Any, Any]:
+    """``kernel`` (written with ``prange``) compiled twice: serially (``prange`` is ``range``) and with its
+    ``prange`` loop shared among numba's threads (named ``<kernel>_parallel``, cached apart)."""
+    twin = types.FunctionType(kernel.__code__, kernel.__globals__, kernel.__name__ + "_parallel")
+    twin.__qualname__ = kernel.__qualname__ + "_parallel"
+    twin.__doc__ = f"``{kernel.__name__}`` on numba's threads: the same result on any number of them."
+    return njit(signature, cache=True)(kernel), njit(signature, cache=True, parallel=True)(twin)
+
+
+def _update_filaments(
     n: int,
     north: FArray,
     east: FArray,
@@ -204,45 +220,44 @@ def update_filaments(
     age: FArray,
     ids: IArray,
     step_key: _stream.U64,
-    dt: float,
-    sigma_h: float,
-    kz: float,
-    r0_sq: float,
-    gamma: float,
-    amplitude: float,
-    floor: float,
-    top: float,
-    north_min: float,
-    north_max: float,
-    east_min: float,
-    east_max: float,
-    grid_north0: float,
-    grid_east0: float,
-    grid_d_north: float,
-    grid_d_east: float,
+    p: FArray,
     grid_u: FArray,
     grid_v: FArray,
-) -> int:
-    """Advance the first ``n`` filaments by ``dt`` (s), drop the dead ones in place (keeping the order), return
-    the live count.
+) -> tuple[float, float, float]:
+    """Advance the filaments in slots [0, n) by dt (s) in place; return (deaths, lowest, highest live age (s)).
 
-    Each filament moves with the bilinearly interpolated flow (grid as in :func:`interp_point`, m/s) plus a
-    white-noise velocity integrated exactly, ``sigma_h * sqrt(dt) * N(0, 1)`` per horizontal axis (``sigma_h``
-    in m/s^0.5), and random-walks vertically by ``sqrt(2 kz dt) * N(0, 1)`` (``kz`` in m^2/s) above a
-    reflecting bottom z = 0 and below a reflecting ``top`` (m; ``inf`` for none). Filament ``ids[k]``'s normals
-    are ``_stream.normal(mix(step_key, ids[k]), j, 3)`` for j = 0 (north), 1 (east), 2 (vertical), so they
-    depend on the step's key and the filament alone. Radius R^2 = r0_sq + gamma * age (m^2, m^2/s); a filament
-    is dropped when it leaves the box [north_min, north_max] x [east_min, east_max] (m) or its peak
-    amplitude / R^3 (sensor units; amplitude in sensor units m^3) falls below ``floor``.
+    ``p`` holds the parameters by the P_* indices. Each filament moves with the bilinearly interpolated flow
+    (grid as in :func:`interp_point`, m/s; its origin and 1 / spacing in ``p``; with ``p[P_UNIFORM]`` = 1 the
+    grid is one constant velocity, ``grid_u[0, 0]``, ``grid_v[0, 0]``, not interpolated) plus a white-noise
+    velocity integrated exactly, ``sigma_h * sqrt(dt) * N(0, 1)`` per horizontal axis (``sigma_h`` in m/s^0.5), and
+    random-walks vertically by ``sqrt(2 kz dt) * N(0, 1)`` (``kz`` in m^2/s) above a reflecting bottom z = 0
+    and below a reflecting ``top`` (m; ``inf`` for none). Filament ``ids[k]``'s normals are
+    ``_stream.normal(mix(step_key, ids[k]), j, 3)`` for j = 0 (north), 1 (east), 2 (vertical), so they depend
+    on the step's key and the filament alone. Radius R^2 = r0_sq + gamma * age (m^2, m^2/s). A filament dies
+    (its age becomes DEAD, its slot a hole) when it leaves the box [north_min, north_max] x [east_min,
+    east_max] (m) or its peak amplitude / R^3 (sensor units; amplitude in sensor units m^3) falls below
+    ``floor``; holes are skipped.
     """
-    sd_h = sigma_h * math.sqrt(dt)
-    sd_z = math.sqrt(2.0 * kz * dt)
-    w = 0
-    for k in range(n):
+    dt = p[P_DT]
+    sd_h = p[P_SIGMA_H] * math.sqrt(dt)
+    sd_z = math.sqrt(2.0 * p[P_KZ] * dt)
+    top, r0_sq, gamma, amplitude, floor = p[P_TOP], p[P_R0_SQ], p[P_GAMMA], p[P_AMPLITUDE], p[P_FLOOR]
+    north_min, north_max, east_min, east_max = p[P_NORTH_MIN], p[P_NORTH_MAX], p[P_EAST_MIN], p[P_EAST_MAX]
+    g_north0, g_east0 = p[P_GRID_NORTH0], p[P_GRID_EAST0]
+    g_inv_dn, g_inv_de = p[P_GRID_INV_D_NORTH], p[P_GRID_INV_D_EAST]
+    uniform = p[P_UNIFORM] == 1.0
+    u0, v0 = grid_u[0, 0], grid_v[0, 0]
+    dead, lo, hi = 0.0, math.inf, -math.inf
+    for k in prange(n):  # the body is written out here: numba optimises an inlined helper far worse
+        if age[k] < 0.0:
+            continue
         key = _stream.mix(step_key, np.uint64(ids[k]))
         pn = north[k]
         pe = east[k]
-        un, ve = interp_point(pn, pe, grid_north0, grid_east0, grid_d_north, grid_d_east, grid_u, grid_v)
+        if uniform:
+            un, ve = u0, v0
+        else:
+            un, ve = interp_point(pn, pe, g_north0, g_east0, g_inv_dn, g_inv_de, grid_u, grid_v)
         pn += un * dt
         pe += ve * dt
         if sd_h > 0.0:
@@ -257,14 +272,38 @@ def update_filaments(
                 pz = max(2.0 * top - pz, 0.0)
         a = age[k] + dt
         r2 = r0_sq + gamma * a
-        if amplitude / (r2 * math.sqrt(r2)) < floor:
+        if (
+            amplitude / (r2 * math.sqrt(r2)) < floor
+            or pn < north_min
+            or pn > north_max
+            or pe < east_min
+            or pe > east_max
+        ):
+            age[k] = DEAD
+            dead += 1.0
             continue
-        if pn < north_min or pn > north_max or pe < east_min or pe > east_max:
-            continue
-        north[w] = pn
-        east[w] = pe
-        z[w] = pz
-        age[w] = a
-        ids[w] = ids[k]
-        w += 1
+        north[k] = pn
+        east[k] = pe
+        z[k] = pz
+        age[k] = a
+        lo = min(lo, a)
+        hi = max(hi, a)
+    return dead, lo, hi
+
+
+update_filaments, update_filaments_parallel = serial_and_parallel(_UPDATE_SIG, _update_filaments)
+
+
+@njit(int64(int64, _A, _A, _A, _A, _I), cache=True)
+def compact_filaments(n: int, north: FArray, east: FArray, z: FArray, age: FArray, ids: IArray) -> int:
+    """Remove the holes (age DEAD) from slots [0, n) in place, keeping the live filaments' order; return their count."""
+    w = 0
+    for k in range(n):
+        if age[k] >= 0.0:
+            north[w] = north[k]
+            east[w] = east[k]
+            z[w] = z[k]
+            age[w] = age[k]
+            ids[w] = ids[k]
+            w += 1
     return w

@@ -94,14 +94,16 @@ class _GriddedFlow:
         out_n = np.empty_like(n1)
         out_e = np.empty_like(n1)
         g = self._grid
-        _kernels.interp_points(n1, e1, g.north0, g.east0, g.d_north, g.d_east, g.v_north, g.v_east, out_n, out_e)
+        _kernels.interp_points(
+            n1, e1, g.north0, g.east0, 1.0 / g.d_north, 1.0 / g.d_east, g.v_north, g.v_east, out_n, out_e
+        )
         return out_n.reshape(shape), out_e.reshape(shape)
 
     def velocity_at(self, north: float, east: float) -> tuple[float, float]:
         """(v_north, v_east) in m/s at one point (m) at time ``t``."""
         g = self._grid
         un, ve = _kernels.interp_point(
-            float(north), float(east), g.north0, g.east0, g.d_north, g.d_east, g.v_north, g.v_east
+            float(north), float(east), g.north0, g.east0, 1.0 / g.d_north, 1.0 / g.d_east, g.v_north, g.v_east
         )
         return float(un), float(ve)
 

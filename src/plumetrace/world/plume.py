@@ -38,16 +38,22 @@ from __future__ import annotations
 import math
 from typing import NamedTuple, overload
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
 from plumetrace.validation import check_range
 from plumetrace.world import _cells, _kernels, _stream
 from plumetrace.world.flow import Flow
+from plumetrace.world.threads import thread_limit
 
 FArray = npt.NDArray[np.float64]
 
 _TWO_PI_15 = (2.0 * math.pi) ** 1.5
+PARALLEL_MIN_FILAMENTS = 8192
+"""Below this many filaments a step runs on one thread (starting the others costs more than they save)."""
+PARALLEL_MIN_POINTS = 2048
+"""Below this many points an array query runs on one thread."""
 
 
 class Filaments(NamedTuple):
@@ -104,6 +110,8 @@ class FilamentPlume:
         water_depth: reflecting surface above the bottom, m; ``None`` for none.
         capacity: initial filament capacity (grows by doubling).
         t0: initial time, s (default: the flow's).
+        threads: at most this many threads for the plume's kernels (0: as many as
+            :func:`~plumetrace.world.threads.thread_limit` allows); the results do not depend on it.
     """
 
     _north: FArray
@@ -135,6 +143,7 @@ class FilamentPlume:
         water_depth: float | None = None,
         capacity: int = 4096,
         t0: float | None = None,
+        threads: int = 0,
     ) -> None:
         self.flow = flow
         gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
@@ -161,6 +170,7 @@ class FilamentPlume:
             check_range("water_depth", water_depth, 0.0, 1e4, lo_open=True, unit="m")
             top = float(water_depth)
         check_range("source_altitude", source_altitude, 0.0, top, unit="m (between bottom and surface)")
+        check_range("threads", threads, 0, 1024, unit="threads (0: as many as allowed)")
 
         self.source = (src_n, src_e)
         self.source_altitude = float(source_altitude)
@@ -175,6 +185,7 @@ class FilamentPlume:
         self.floor = float(floor)
         self.cutoff_level = float(cutoff_level)
         self.water_depth = None if water_depth is None else float(water_depth)
+        self.threads = int(threads)
         self._top = top
         self.mass_per_filament = self.strength_g_per_min / 60.0 / self.release_rate
         """Dye per filament Q, g."""
@@ -186,6 +197,11 @@ class FilamentPlume:
         self.steps = 0
         """Steps taken since construction (the next step's counter in the random stream)."""
         self._n = 0
+        """Slots in use: the live filaments and the holes of dead ones (age ``_kernels.DEAD``)."""
+        self._holes = 0
+        self._age_range = (math.inf, -math.inf)
+        """The live filaments' lowest and highest age after the last step, s."""
+        self._params = np.zeros(_kernels.N_PARAMS)
         self._capacity = 0
         self._allocate(max(16, int(capacity)))
         # cell list over the filaments' bounding box (inside the domain): side at least max(extent) / 256, so
@@ -218,21 +234,32 @@ class FilamentPlume:
     @property
     def n_filaments(self) -> int:
         """Live filaments."""
-        return self._n
+        return self._n - self._holes
 
     def filaments(self) -> Filaments:
-        """Copies of the live filaments' state (for replay and figures)."""
-        n = self._n
-        age = self._age[:n].copy()
+        """Copies of the live filaments' state, in the order of their release (for replay and figures)."""
+        live = self._age[: self._n] >= 0.0
+        age = self._age[: self._n][live]
         r2 = self.r0**2 + self.gamma * age
         return Filaments(
-            self._north[:n].copy(),
-            self._east[:n].copy(),
-            self._z[:n].copy(),
+            self._north[: self._n][live],
+            self._east[: self._n][live],
+            self._z[: self._n][live],
             age,
             np.sqrt(r2),
             self._amplitude / (r2 * np.sqrt(r2)),
         )
+
+    def _threads_for(self, work: int, parallel_min: int) -> int:
+        """Threads for a kernel over ``work`` items: 1 below ``parallel_min``, else as many as allowed."""
+        if work < parallel_min:
+            return 1
+        limit = thread_limit()
+        return min(limit, self.threads) if self.threads else limit
+
+    def _compact(self) -> None:
+        self._n = _kernels.compact_filaments(self._n, self._north, self._east, self._z, self._age, self._id)
+        self._holes = 0
 
     # -- dynamics --------------------------------------------------------------------------------------------
 
@@ -243,6 +270,8 @@ class FilamentPlume:
                 return
             raise ValueError(f"dt must be positive, got {dt}")
         k = _stream.poisson(_stream.mix(self._release_key, self.steps), self.release_rate * dt)
+        if self._n + k > self._capacity and self._holes:
+            self._compact()
         n = self._n + k
         if n > self._capacity:
             cap = self._capacity
@@ -257,14 +286,26 @@ class FilamentPlume:
             self._age[lo:n] = 0.0
             self._id[lo:n] = np.arange(self.released_total, self.released_total + k)
             self.released_total += k
+        self._n = n
         g = self.flow.grid()
-        north_min, north_max, east_min, east_max = self.domain
-        self._n = _kernels.update_filaments(
-            n, self._north, self._east, self._z, self._age, self._id, _stream.mix(self._motion_key, self.steps),
-            float(dt), self.sigma_h, self.kz, self.r0**2, self.gamma, self._amplitude, self.floor, self._top,
-            north_min, north_max, east_min, east_max,
-            float(g.north0), float(g.east0), float(g.d_north), float(g.d_east), g.v_north, g.v_east,
+        uniform = g.v_north.shape == (2, 2) and np.ptp(g.v_north) == 0.0 and np.ptp(g.v_east) == 0.0
+        self._params[:] = (
+            dt, self.sigma_h, self.kz, self.r0**2, self.gamma, self._amplitude, self.floor, self._top,
+            *self.domain, g.north0, g.east0, 1.0 / g.d_north, 1.0 / g.d_east, float(uniform),
         )  # fmt: skip
+        threads = self._threads_for(n - self._holes, PARALLEL_MIN_FILAMENTS)
+        update = _kernels.update_filaments
+        if threads > 1:
+            numba.set_num_threads(threads)
+            update = _kernels.update_filaments_parallel
+        dead, lo, hi = update(
+            n, self._north, self._east, self._z, self._age, self._id, _stream.mix(self._motion_key, self.steps),
+            self._params, g.v_north, g.v_east,
+        )  # fmt: skip
+        self._holes += int(dead)
+        self._age_range = (lo, hi)
+        if self._holes > n // 4:
+            self._compact()
         self.steps += 1
         self.t += dt
         self._dirty = True
@@ -273,8 +314,8 @@ class FilamentPlume:
 
     def _build_cells(self) -> None:
         _cells.build_cells(
-            self._n, self._north, self._east, self._z, self._age, self.r0**2, self.gamma, self._amplitude,
-            self.cutoff_level, self.domain[0], self.domain[2], self._min_cell,
+            self._n, self._north, self._east, self._z, self._age, *self._age_range, self.r0**2, self.gamma,
+            self._amplitude, self.cutoff_level, self.domain[0], self.domain[2], self._min_cell,
             self._meta, self._cell_start, self._cell_of, self._cell_box, self._table,
         )  # fmt: skip
         self._dirty = False
@@ -302,7 +343,12 @@ class FilamentPlume:
         res = np.empty(flat[0].size)
         if self._dirty:
             self._build_cells()
-        _cells.query_points(flat[0], flat[1], flat[2], res, self._meta, self._cell_start, self._cell_box, self._table)
+        query = _cells.query_points
+        threads = self._threads_for(res.size, PARALLEL_MIN_POINTS)
+        if threads > 1:
+            numba.set_num_threads(threads)
+            query = _cells.query_points_parallel
+        query(flat[0], flat[1], flat[2], res, self._meta, self._cell_start, self._cell_box, self._table)
         return res.reshape(shape)
 
     def concentration_grid(self, north: npt.ArrayLike, east: npt.ArrayLike, z: float) -> FArray:
