@@ -115,11 +115,12 @@ def bench_update_kernel(n_live: int, repeats: int) -> float:
     p[_kernels.P_DT], p[_kernels.P_FLOOR] = 1e-3, 0.0
     p[[_kernels.P_NORTH_MIN, _kernels.P_NORTH_MAX, _kernels.P_EAST_MIN, _kernels.P_EAST_MAX]] = -1e9, 1e9, -1e9, 1e9
     steps = max(1, int(2e6 // n))
+    flag = np.zeros(n, dtype=np.uint8)
 
     def run() -> None:
         north, east, z, age, ids = (f.copy() for f in fields)
         for s in range(steps):
-            _kernels.update_filaments(n, north, east, z, age, ids, s, p, g.v_north, g.v_east)
+            _kernels.update_filaments(n, north, east, z, age, ids, flag, s, p, g.v_north, g.v_east)
 
     run()
     return steps * n / median_time(run, repeats)

@@ -110,6 +110,7 @@ def kernel_figures(n: int, repeats: int) -> dict[str, float]:
     flow = UniformFlow(0.1, 0.0)
     p = update_params(flow)
     g = flow.grid()
+    flag = np.zeros(n, dtype=np.uint8)
     rng = np.random.default_rng(1)
 
     def fresh() -> None:
@@ -117,11 +118,11 @@ def kernel_figures(n: int, repeats: int) -> dict[str, float]:
             w[:] = b
 
     def update(kernel: Callable[..., object]) -> Callable[[], object]:
-        return lambda: kernel(n, *work, 12345, p, g.v_north, g.v_east)
+        return lambda: kernel(n, *work, flag, 12345, p, g.v_north, g.v_east)
 
     def parallel() -> object:
         numba.set_num_threads(2)
-        return _kernels.update_filaments_parallel(n, *work, 12345, p, g.v_north, g.v_east)
+        return _kernels.update_filaments_parallel(n, *work, flag, 12345, p, g.v_north, g.v_east)
 
     kinds: dict[str, tuple[Callable[[], object], Callable[[], object] | None]] = {
         "memory": (lambda: stream_state(n, *work), fresh),

@@ -91,7 +91,11 @@ def test_filament_update_matches_reference(seed: int, parallel: bool, uniform: b
     update = kernels.update_filaments_parallel if parallel else kernels.update_filaments
     params = update_params(dt, sigma_h, kz, r0_sq, gamma, amp, floor, top, box, grid)
     params[kernels.P_UNIFORM] = float(uniform)
-    dead, age_lo, age_hi = update(n, north, east, z, age, ids, step_key, params, grid[4], grid[5])
+    watch = (-10.0, 20.0, 15.0, 40.0)
+    params[[kernels.P_WATCH, kernels.P_WATCH_NORTH_LO, kernels.P_WATCH_NORTH_HI]] = 1.0, watch[0], watch[1]
+    params[[kernels.P_WATCH_EAST_LO, kernels.P_WATCH_EAST_HI]] = watch[2], watch[3]
+    flag = np.full(n, 7, dtype=np.uint8)
+    dead, age_lo, age_hi = update(n, north, east, z, age, ids, flag, step_key, params, grid[4], grid[5])
 
     # reference
     xi = stream_normals(step_key, s0[4])
@@ -111,6 +115,9 @@ def test_filament_update_matches_reference(seed: int, parallel: bool, uniform: b
     for got, want in ((north, rn), (east, re), (z, rz), (age, ra)):
         np.testing.assert_allclose(got[keep], want[keep], rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(age[~keep], kernels.DEAD)  # the dead and the holes are holes
+    inside = (rn >= watch[0]) & (rn <= watch[1]) & (re >= watch[2]) & (re <= watch[3])
+    np.testing.assert_array_equal(flag[keep], inside[keep])  # each survivor says whether it is in the watch box
+    assert 0 < inside[keep].sum() < keep.sum()
     np.testing.assert_array_equal(ids, s0[4])
     assert np.all(z[keep] >= 0.0) and np.all(z[keep] <= top)
     # closing the holes keeps the survivors in order
@@ -153,22 +160,32 @@ def cell_buffers(n: int, min_cell: float, max_cells: int | None = None) -> dict[
     if max_cells is None:
         max_cells = (math.ceil(110.0 / min_cell) + 1) * (math.ceil(40.0 / min_cell) + 1)
     return {
-        "meta": np.zeros(8),
+        "meta": np.zeros(cells.N_META),
         "start": np.zeros(max_cells + 1, dtype=np.int64),
+        "cand": np.zeros(max(n, 1), dtype=np.int64),
         "cell_of": np.zeros(max(n, 1), dtype=np.int64),
         "box": np.empty((max_cells, 3)),
         "table": np.empty((max(n, 1), 6)),
     }
 
 
-def build(f: dict[str, np.ndarray], min_cell: float, max_cells: int | None = None) -> dict[str, np.ndarray]:
+def build(
+    f: dict[str, np.ndarray],
+    min_cell: float,
+    max_cells: int | None = None,
+    mode: int = cells.ALL,
+    window: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
+    flag: np.ndarray | None = None,
+) -> dict[str, np.ndarray]:
     n = f["north"].size
     b = cell_buffers(n, min_cell, max_cells)
     live = f["age"][f["age"] >= 0.0]
     age_lo, age_hi = (live.min(), live.max()) if live.size else (math.inf, -math.inf)
+    flag = np.zeros(max(n, 1), dtype=np.uint8) if flag is None else flag
     cells.build_cells(
-        n, *(np.ascontiguousarray(f[k]) for k in ("north", "east", "z", "age")), age_lo, age_hi, R0_SQ, GAMMA, AMP,
-        CUTOFF_LEVEL, NORTH0, EAST0, min_cell, b["meta"], b["start"], b["cell_of"], b["box"], b["table"],
+        n, *(np.ascontiguousarray(f[k]) for k in ("north", "east", "z", "age")), flag, mode, np.array(window),
+        age_lo, age_hi, R0_SQ, GAMMA, AMP, CUTOFF_LEVEL, NORTH0, EAST0, min_cell,
+        b["meta"], b["start"], b["cand"], b["cell_of"], b["box"], b["table"],
     )  # fmt: skip
     return b
 
@@ -300,7 +317,7 @@ def ref_cells(f: dict[str, np.ndarray], cell: float) -> dict[str, np.ndarray]:
         members = table[start[k] : start[k + 1]]
         box[k] = (members[:, 2].min(), members[:, 2].max(), members[:, 3].max()) if members.size else (
             math.inf, -math.inf, 0.0)  # fmt: skip
-    meta = np.array([NORTH0, EAST0, cell, 1.0 / cell, gi.min(), gj.min(), n_ci, n_cj])
+    meta = np.array([NORTH0, EAST0, cell, 1.0 / cell, gi.min(), gj.min(), n_ci, n_cj, 1.0])
     return {"meta": meta, "start": start, "box": box, "table": table}
 
 
@@ -344,7 +361,42 @@ def test_cell_build_refuses_too_small_buffers_and_handles_no_filaments() -> None
     with pytest.raises(ValueError, match="cell_box"):
         build(f, 0.5, max_cells=7)
     empty = build(random_filaments(np.random.default_rng(7), 0), 0.5)
-    assert tuple(empty["meta"][6:]) == (1.0, 1.0) and empty["start"][1] == 0
+    assert tuple(empty["meta"][6:]) == (1.0, 1.0, 1.0) and empty["start"][1] == 0
+
+
+@pytest.mark.parametrize("mode", [cells.SCAN, cells.FLAGGED])
+def test_a_window_gives_the_full_lists_numbers_where_it_covers_and_says_where_not(mode: int) -> None:
+    """A window's block (found by a scan, or from the update's flags) answers a query bit for bit as the full
+    cell list does, wherever it holds the query's neighbourhood, and returns UNCOVERED elsewhere."""
+    rng = np.random.default_rng(11)
+    f = random_filaments(rng, 3000)
+    window = (-40.0, 40.0, -8.0, 32.0)
+    inside = (f["north"] >= window[0]) & (f["north"] <= window[1]) & (f["east"] >= window[2]) & (f["east"] <= window[3])
+    flag = inside.astype(np.uint8)
+    full = build(f, 0.5)
+    part = build(f, 0.5, mode=mode, window=window, flag=flag)
+    assert part["meta"][cells.M_COMPLETE] == 0.0 and part["meta"][2] == full["meta"][2]
+    m = 6000
+    pn, pe, pz = rng.uniform(-40.0, 45.0, m), rng.uniform(-5.0, 35.0, m), rng.uniform(0.0, 5.0, m)
+    want = np.empty(m)
+    cells.query_points(pn, pe, pz, want, full["meta"], full["start"], full["box"], full["table"])
+    got = np.array(
+        [
+            cells.query_point(a, b, c, part["meta"], part["start"], part["box"], part["table"])
+            for a, b, c in zip(pn, pe, pz, strict=True)
+        ]
+    )
+    covered = got != cells.UNCOVERED
+    np.testing.assert_array_equal(got[covered], want[covered])
+    assert covered.sum() > m // 10 and (want[covered] > 0.0).sum() > 100  # the test is not vacuous
+    # covered: the neighbourhood's cells lie inside the window (one cell in from its edge when flagged)
+    cell, edge = part["meta"][2], 1 if mode == cells.FLAGGED else 0
+    gi, gj = np.floor((pn - NORTH0) / cell), np.floor((pe - EAST0) / cell)
+    lo_i, lo_j = np.ceil((window[0] - NORTH0) / cell) + edge, np.ceil((window[2] - EAST0) / cell) + edge
+    hi_i, hi_j = np.floor((window[1] - NORTH0) / cell) - edge, np.floor((window[3] - EAST0) / cell) - edge
+    r = cells.REACH
+    expect = (gi - r >= lo_i) & (gi + r < hi_i) & (gj - r >= lo_j) & (gj + r < hi_j)
+    assert np.mean(covered == expect) > 0.999  # up to rounding at the cells' edges
 
 
 @pytest.mark.parametrize("seed", range(2))
@@ -410,6 +462,30 @@ def test_flow_interpolation_matches_reference(seed: int) -> None:
             ref_e[k], rel=1e-13, abs=1e-16
         )
     assert np.ptp(g.v_north) > 0.0  # a field that varies, so the interpolation is exercised
+
+
+@pytest.mark.parametrize("n_sub", [1, 4])
+def test_meander_sub_steps_are_the_same_serial_and_parallel_and_one_by_one(n_sub: int) -> None:
+    """n sub-steps at once (they alternate with the scratch) = n calls of one; the threads change nothing."""
+    rng = np.random.default_rng(3)
+    u = np.ascontiguousarray(rng.normal(0.07, 0.02, (9, 12)))
+    v = np.ascontiguousarray(rng.normal(-0.03, 0.02, (9, 12)))
+    noise, rate, xi = rng.normal(0, 0.04, (2, 4)), rng.normal(0, 0.001, (2, 4)), rng.standard_normal(8 * n_sub)
+    args = (8.0, 6.0, 100.0, 80.0, 0.3, 2 * math.pi / 900, 0.01, 0.05, -0.05)
+    runs = []
+    for kernel in (kernels.advance_meander, kernels.advance_meander_parallel):
+        st = [a.copy() for a in (u, v, noise, rate)]
+        vmax = kernel(st[0], st[1], np.empty_like(u), np.empty_like(v), st[2], st[3], xi, 0.2, n_sub, *args)
+        runs.append((*st, vmax))
+    one = [a.copy() for a in (u, v, noise, rate)]
+    for k in range(n_sub):
+        vmax = kernels.advance_meander(
+            one[0], one[1], np.empty_like(u), np.empty_like(v), one[2], one[3], xi[8 * k : 8 * k + 8], 0.2, 1, *args
+        )
+    runs.append((*one, vmax))
+    for run in runs[1:]:
+        for a, b in zip(runs[0], run, strict=True):
+            np.testing.assert_array_equal(a, b)
 
 
 def test_bilinear_field_matches_reference() -> None:

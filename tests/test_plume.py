@@ -255,3 +255,31 @@ def test_the_plume_is_the_same_on_any_number_of_threads() -> None:
     assert set(out) == {"1", "2", "4"}
     assert out["1"][0] > 10_000  # enough filaments that every thread gets some
     assert out["1"] == out["2"] == out["4"]
+
+
+def test_point_queries_from_windows_equal_the_full_cell_lists(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A large plume answers point queries from a window around the vehicle (the filaments the step flagged,
+    or a scan after a jump): bit for bit what the cell list of every filament gives."""
+    from plumetrace.world import _cells
+    from plumetrace.world import plume as plume_module
+
+    monkeypatch.setattr(plume_module, "WINDOW_MIN_FILAMENTS", 0)
+    box = (-200.0, 200.0, -200.0, 200.0)
+    flow = MeanderingFlow(box, 8, spinup_s=300.0)
+    plume = FilamentPlume(flow, (60.0, -60.0), box, 9, release_rate=5.0, kz=0.01)
+    spin_up(plume, flow, 900.0, 1.0)
+    modes, got, points = [], [], []
+    for s in range(80):
+        for q in range(9):  # a vehicle crossing the plume at 1.5 m/s, 0.5 m off the bottom; a jump at s = 40
+            t = s + q / 9.0
+            north, east = (40.0 - 1.5 * t * 0.6, -40.0 + 1.5 * t * 0.8) if s < 40 else (-10.0, 30.0 + 0.3 * t)
+            got.append(plume.concentration_at(north, east, 0.5))
+            points.append((north, east))
+            if q == 0:
+                modes.append(plume._mode)
+        p = np.array(points[-9:])
+        np.testing.assert_array_equal(got[-9:], plume.concentration(p[:, 0], p[:, 1], np.full(9, 0.5)))
+        plume.step(1.0)
+        flow.step(1.0)
+    assert modes.count(_cells.FLAGGED) >= 70 and _cells.SCAN in modes  # the step's window, and a scan after a jump
+    assert np.count_nonzero(np.array(got) > 0.2) > 20  # the track crosses the plume

@@ -87,7 +87,7 @@ class SimulatedFrontseat:
             scenario.launch_heading_deg,
             seed,
             spinup_s=scenario.spinup_s,
-            plume_dt_s=scenario.plume_dt_s,
+            plume_dt_s=scenario.plume_dt_s if scenario.spinup_dt_s is None else scenario.spinup_dt_s,
             launch_altitude=mission.altitude,
         )
         self.observer = observer

@@ -8,6 +8,8 @@ plus a ``[world]`` table (see :mod:`plumetrace.world.scenario`) and:
     ``launch_heading_deg`` where Mission A starts (default: the mission's start, heading 0); ``rendezvous``
     [north, east] where Mission A takes the vehicle after the hand-back (default: the launch point);
     ``plume_dt_s`` the flow and plume step [s]; ``spinup_s`` how long the plume develops before the run [s];
+    ``spinup_dt_s`` the step of that spin-up [s] (default: ``plume_dt_s``; a kilometre-scale plume is spun up in
+    longer steps);
     ``domain_margin_m`` how far the simulated box reaches beyond the OpArea, source, launch and rendezvous [m];
     ``warm_start`` (bool) the planner receives its messages from launch, during Mission A, as a backseat on a
     vehicle does, so its 100 s flow average is ready at the hand-over.
@@ -51,6 +53,8 @@ class Scenario:
     duration_s: float = 1800.0
     plume_dt_s: float = 1.0
     spinup_s: float = 1500.0
+    spinup_dt_s: float | None = None
+    """The spin-up's step, s (None: ``plume_dt_s``)."""
     domain_margin_m: float = 80.0
     warm_start: bool = False
     """The planner listens from launch (``simulate`` also takes it as an argument)."""
@@ -113,6 +117,7 @@ def scenario_from_dict(doc: dict[str, Any], source: str | None = None, text: str
         duration_s=s.number("duration_s", 1800.0, lo=1.0, hi=1e6, unit="s"),
         plume_dt_s=s.number("plume_dt_s", 1.0, lo=0.05, hi=5.0, unit="s"),
         spinup_s=s.number("spinup_s", 1500.0, lo=0.0, hi=1e5, unit="s"),
+        spinup_dt_s=s.number("spinup_dt_s", lo=0.05, hi=100.0, unit="s") if s.has("spinup_dt_s") else None,
         domain_margin_m=s.number("domain_margin_m", 80.0, lo=10.0, hi=1e4, unit="m"),
         warm_start=s.boolean("warm_start", False),
         text=text,
@@ -127,6 +132,7 @@ def scenario_from_dict(doc: dict[str, Any], source: str | None = None, text: str
             "duration_s",
             "plume_dt_s",
             "spinup_s",
+            "spinup_dt_s",
             "domain_margin_m",
             "warm_start",
         ]

@@ -4,7 +4,9 @@ Cells are squares of a lattice anchored at the domain's corner (``north0``, ``ea
 in [north0 + I * cell, north0 + (I + 1) * cell) and the like in east. A build keeps the block of cells
 I0 <= I < I0 + n_ci, J0 <= J < J0 + n_cj that covers the filaments it sorts, and local cell c = (I - I0) * n_cj +
 (J - J0). Because the lattice does not depend on the block, a filament's cell and the order in which a query
-adds its terms do not either. ``meta`` = [north0, east0, cell, 1 / cell, I0, J0, n_ci, n_cj].
+adds its terms do not either, and a query gives the same number from any block that holds its neighbourhood.
+``meta`` = [north0, east0, cell, 1 / cell, I0, J0, n_ci, n_cj, complete]; a complete block holds every
+filament, a window's block the filaments of its cells only.
 
 ``table`` rows (one per contributing filament, in cell order and, within a cell, in the filaments' order):
 north, east, z, cut2, 1/(2 R^2), peak. ``cell_box`` rows (one per cell): the lowest and highest z of its
@@ -12,7 +14,8 @@ filaments and their largest cut2.
 
 - :func:`cut2_max`, :func:`cell_side`: the largest squared cut-off distance of filaments whose R^2 lies in a
   range, and the cell side it asks for.
-- :func:`build_cells`: counting sort of the filaments into the cells, with the per-filament values a query needs.
+- :func:`build_cells`: counting sort of all the filaments, or of those of a window, into the cells, with the
+  per-filament values a query needs.
 - :func:`query_point`, ``query_points``, ``query_points_parallel``: concentration at one or many points.
 """
 
@@ -22,7 +25,7 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from numba import float64, int64, njit, prange, void
+from numba import float64, int64, njit, prange, uint8, void
 
 from plumetrace.world._kernels import serial_and_parallel
 
@@ -32,11 +35,17 @@ IArray = npt.NDArray[np.int64]
 _A = float64[::1]
 _A2 = float64[:, ::1]
 _I = int64[::1]
+_U8 = uint8[::1]
 _F = float64
 
 T_NORTH, T_EAST, T_Z, T_CUT2, T_INV_2R2, T_PEAK = range(6)
 B_ZLO, B_ZHI, B_CUT2 = range(3)
-M_NORTH0, M_EAST0, M_CELL, M_INV_CELL, M_I0, M_J0, M_NI, M_NJ = range(8)
+M_NORTH0, M_EAST0, M_CELL, M_INV_CELL, M_I0, M_J0, M_NI, M_NJ, M_COMPLETE = range(9)
+N_META = 9
+ALL, SCAN, FLAGGED = range(3)
+"""Build modes of :func:`build_cells`."""
+UNCOVERED = -1.0
+"""What :func:`query_point` returns for a point whose neighbourhood a window's block does not hold."""
 REACH = 2
 """Cells searched on each side of a query's cell: the cell side is at least the largest cut-off / REACH."""
 
@@ -64,13 +73,21 @@ def cell_side(
     return max(math.sqrt(c2 * (1.0 + 1e-12)) / REACH, min_cell)
 
 
-@njit(void(int64, _A, _A, _A, _A, _F, _F, _F, _F, _F, _F, _F, _F, _F, _A, _I, _I, _A2, _A2), cache=True)
+_BUILD_SIG = void(
+    int64, _A, _A, _A, _A, _U8, int64, _A, _F, _F, _F, _F, _F, _F, _F, _F, _F, _A, _I, _I, _I, _A2, _A2
+)  # fmt: skip
+
+
+@njit(_BUILD_SIG, cache=True)
 def build_cells(
     n: int,
     north: FArray,
     east: FArray,
     z: FArray,
     age: FArray,
+    flag: npt.NDArray[np.uint8],
+    mode: int,
+    window: FArray,
     age_lo: float,
     age_hi: float,
     r0_sq: float,
@@ -82,76 +99,106 @@ def build_cells(
     min_cell: float,
     meta: FArray,
     cell_start: IArray,
+    cand: IArray,
     cell_of: IArray,
     cell_box: FArray,
     table: FArray,
 ) -> None:
-    """Counting sort of the filaments in slots [0, n) into the cells (see above); fills ``meta``.
+    """Counting sort of filaments in slots [0, n) into the cells (see above); fills ``meta``.
 
     A filament of age a (s) has R^2 = r0_sq + gamma * a (m^2, m^2/s) and peak amplitude / R^3 (sensor units);
     holes (negative age) and filaments whose peak is not above ``cutoff_level`` contribute nothing anywhere and
     are left out. The cell side is the largest cut-off distance (:func:`cut2_max`) over the live filaments'
     ages [age_lo, age_hi] (s) / REACH, at least ``min_cell`` (m): it depends on the plume, not on the filaments
-    sorted. Afterwards the filaments of cell c are ``table[cell_start[c]:cell_start[c + 1]]`` and
-    ``cell_box[c]`` bounds them. ``cell_of`` is scratch of at least n entries, ``table`` has at least n rows,
-    ``cell_start`` at least one entry more than ``cell_box`` has rows, and ``cell_box`` must have a row for
-    every cell of the block (raises ``ValueError`` if not).
+    sorted. ``mode``:
+
+    - ALL: every filament; the block covers them all and answers a query anywhere (complete).
+    - SCAN: the filaments in the cells that lie wholly inside ``window`` = [north_lo, north_hi, east_lo,
+      east_hi] (m), found by reading every slot; the block is those cells.
+    - FLAGGED: the same, from the slots whose ``flag`` is set, which must be every filament inside ``window``
+      (the update flags them); the cells on the window's edge are dropped, against rounding.
+
+    A block that is not complete answers only queries whose REACH neighbourhood it holds (see
+    :func:`query_point`). Afterwards the filaments of cell c are ``table[cell_start[c]:cell_start[c + 1]]``
+    and ``cell_box[c]`` bounds them. ``cand`` and ``cell_of`` are scratch of at least n entries, ``table`` has
+    at least n rows, ``cell_start`` at least one entry more than ``cell_box`` has rows, and ``cell_box`` must
+    have a row for every cell of the block (raises ``ValueError`` if not).
     """
-    lo_n, hi_n, lo_e, hi_e = math.inf, -math.inf, math.inf, -math.inf
-    for k in range(n):
-        a = age[k]
-        r2 = r0_sq + gamma * a
-        if a >= 0.0 and amplitude / (r2 * math.sqrt(r2)) > cutoff_level:
-            cell_of[k] = 0
-            lo_n = min(lo_n, north[k])
-            hi_n = max(hi_n, north[k])
-            lo_e = min(lo_e, east[k])
-            hi_e = max(hi_e, east[k])
-        else:
-            cell_of[k] = -1
     cell = cell_side(age_lo, age_hi, r0_sq, gamma, amplitude, cutoff_level, min_cell)
-    if lo_n > hi_n:  # nothing to sort: one empty cell
-        lo_n, hi_n, lo_e, hi_e = north0, north0, east0, east0
     inv_cell = 1.0 / cell
-    i0 = math.floor((lo_n - north0) * inv_cell)
-    j0 = math.floor((lo_e - east0) * inv_cell)
-    n_ci = math.floor((hi_n - north0) * inv_cell) - i0 + 1
-    n_cj = math.floor((hi_e - east0) * inv_cell) - j0 + 1
+    i0, j0, n_ci, n_cj = 0, 0, 1, 1
+    if mode != ALL:
+        edge = 1 if mode == FLAGGED else 0
+        i0 = math.ceil((window[0] - north0) * inv_cell) + edge
+        j0 = math.ceil((window[2] - east0) * inv_cell) + edge
+        n_ci = max(math.floor((window[1] - north0) * inv_cell) - edge - i0, 0)
+        n_cj = max(math.floor((window[3] - east0) * inv_cell) - edge - j0, 0)
+    lo_n, hi_n, lo_e, hi_e = math.inf, -math.inf, math.inf, -math.inf
+    m = 0
+    for k in range(n):
+        if mode == FLAGGED and flag[k] == 0:
+            continue
+        a = age[k]
+        if a < 0.0:
+            continue
+        r2 = r0_sq + gamma * a
+        if not amplitude / (r2 * math.sqrt(r2)) > cutoff_level:
+            continue
+        pn = north[k]
+        pe = east[k]
+        if mode == ALL:
+            lo_n = min(lo_n, pn)
+            hi_n = max(hi_n, pn)
+            lo_e = min(lo_e, pe)
+            hi_e = max(hi_e, pe)
+        else:
+            gi = math.floor((pn - north0) * inv_cell) - i0
+            gj = math.floor((pe - east0) * inv_cell) - j0
+            if gi < 0 or gi >= n_ci or gj < 0 or gj >= n_cj:
+                continue
+        cand[m] = k
+        m += 1
+    if mode == ALL and m > 0:
+        i0 = math.floor((lo_n - north0) * inv_cell)
+        j0 = math.floor((lo_e - east0) * inv_cell)
+        n_ci = math.floor((hi_n - north0) * inv_cell) - i0 + 1
+        n_cj = math.floor((hi_e - east0) * inv_cell) - j0 + 1
     n_cells = n_ci * n_cj
     if n_cells > cell_box.shape[0]:
         raise ValueError("build_cells: more cells than cell_box has rows (min_cell too small)")
     meta[M_NORTH0], meta[M_EAST0], meta[M_CELL], meta[M_INV_CELL] = north0, east0, cell, inv_cell
     meta[M_I0], meta[M_J0], meta[M_NI], meta[M_NJ] = i0, j0, n_ci, n_cj
+    meta[M_COMPLETE] = 1.0 if mode == ALL else 0.0
     cell_start[: n_cells + 1] = 0
-    for k in range(n):
-        if cell_of[k] >= 0:
-            c = (math.floor((north[k] - north0) * inv_cell) - i0) * n_cj + math.floor((east[k] - east0) * inv_cell) - j0
-            cell_of[k] = c
-            cell_start[c + 1] += 1
+    for q in range(m):
+        k = cand[q]
+        c = (math.floor((north[k] - north0) * inv_cell) - i0) * n_cj + math.floor((east[k] - east0) * inv_cell) - j0
+        cell_of[q] = c
+        cell_start[c + 1] += 1
     for c in range(n_cells):
         cell_start[c + 1] += cell_start[c]
-    for k in range(n):  # cell_start[c] runs from the start to the end of cell c
-        c = cell_of[k]
-        if c >= 0:
-            m = cell_start[c]
-            cell_start[c] = m + 1
-            r2 = r0_sq + gamma * age[k]
-            pk = amplitude / (r2 * math.sqrt(r2))
-            table[m, T_NORTH] = north[k]
-            table[m, T_EAST] = east[k]
-            table[m, T_Z] = z[k]
-            table[m, T_CUT2] = 2.0 * r2 * math.log(pk / cutoff_level)
-            table[m, T_INV_2R2] = 0.5 / r2
-            table[m, T_PEAK] = pk
+    for q in range(m):  # cell_start[c] runs from the start to the end of cell c
+        k = cand[q]
+        c = cell_of[q]
+        row = cell_start[c]
+        cell_start[c] = row + 1
+        r2 = r0_sq + gamma * age[k]
+        pk = amplitude / (r2 * math.sqrt(r2))
+        table[row, T_NORTH] = north[k]
+        table[row, T_EAST] = east[k]
+        table[row, T_Z] = z[k]
+        table[row, T_CUT2] = 2.0 * r2 * math.log(pk / cutoff_level)
+        table[row, T_INV_2R2] = 0.5 / r2
+        table[row, T_PEAK] = pk
     for c in range(n_cells, 0, -1):  # back to starts
         cell_start[c] = cell_start[c - 1]
     cell_start[0] = 0
     for c in range(n_cells):
         lo, hi, cut_max = math.inf, -math.inf, 0.0
-        for m in range(cell_start[c], cell_start[c + 1]):
-            lo = min(lo, table[m, T_Z])
-            hi = max(hi, table[m, T_Z])
-            cut_max = max(cut_max, table[m, T_CUT2])
+        for row in range(cell_start[c], cell_start[c + 1]):
+            lo = min(lo, table[row, T_Z])
+            hi = max(hi, table[row, T_Z])
+            cut_max = max(cut_max, table[row, T_CUT2])
         cell_box[c, B_ZLO] = lo
         cell_box[c, B_ZHI] = hi
         cell_box[c, B_CUT2] = cut_max
@@ -165,7 +212,8 @@ def query_point(
 
     Sums peak * exp(-d^2 / (2 R^2)) over the filaments whose squared 3-D distance d^2 is below their cut-off,
     visiting the cells within REACH of the point's cell and skipping any cell whose box is farther from the
-    point than its filaments' largest cut-off. A NaN coordinate gives NaN.
+    point than its filaments' largest cut-off. A NaN coordinate gives NaN; a point whose REACH neighbourhood
+    an incomplete block (a window) does not hold gives UNCOVERED.
     """
     if math.isnan(pn) or math.isnan(pe) or math.isnan(pz):
         return math.nan
@@ -174,7 +222,10 @@ def query_point(
     gi = (pn - north0) * inv_cell
     gj = (pe - east0) * inv_cell
     total = 0.0
-    if not (i0 - REACH - 1.0 < gi < i0 + n_ci + REACH and j0 - REACH - 1.0 < gj < j0 + n_cj + REACH):
+    if meta[M_COMPLETE] == 0.0:
+        if not (i0 + REACH <= gi < i0 + n_ci - REACH and j0 + REACH <= gj < j0 + n_cj - REACH):
+            return UNCOVERED
+    elif not (i0 - REACH - 1.0 < gi < i0 + n_ci + REACH and j0 - REACH - 1.0 < gj < j0 + n_cj + REACH):
         return total
     ci = math.floor(gi) - i0
     cj = math.floor(gj) - j0

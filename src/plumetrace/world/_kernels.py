@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from numba import boolean, float64, int64, njit, prange, uint64, void
+from numba import boolean, float64, int64, njit, prange, uint8, uint64, void
 from numba.core.types import UniTuple
 
 from plumetrace.world import _stream
@@ -114,8 +114,19 @@ def set_bilinear(
             v[i, j] = mean_east + a * corners[1, 0] + b * corners[1, 1] + c * corners[1, 2] + d * corners[1, 3]
 
 
-@njit(_F(_A2, _A2, _A2, _A2, _A2, _A2, _A, _F, int64, _F, _F, _F, _F, _F, _F, _F, _F, _F), cache=True)
-def advance_meander(
+def serial_and_parallel(signature: Any, kernel: Callable[..., Any]) -> tuple[Any, Any]:
+    """``kernel`` (written with ``prange``) compiled twice: serially (``prange`` is ``range``) and with its
+    ``prange`` loop shared among numba's threads (named ``<kernel>_parallel``, cached apart)."""
+    twin = types.FunctionType(kernel.__code__, kernel.__globals__, kernel.__name__ + "_parallel")
+    twin.__qualname__ = kernel.__qualname__ + "_parallel"
+    twin.__doc__ = f"``{kernel.__name__}`` on numba's threads: the same result on any number of them."
+    return njit(signature, cache=True)(kernel), njit(signature, cache=True, parallel=True)(twin)
+
+
+_MEANDER_SIG = _F(_A2, _A2, _A2, _A2, _A2, _A2, _A, _F, int64, _F, _F, _F, _F, _F, _F, _F, _F, _F)
+
+
+def _advance_meander(
     u: FArray,
     v: FArray,
     u_tmp: FArray,
@@ -143,7 +154,9 @@ def advance_meander(
     (m/s) plus the bilinear blend of the corners' coloured noise; each component at each corner obeys
     x'' + 2 zeta omega x' + omega^2 x = forcing * w(t) with w unit white noise (omega in rad/s, forcing in
     m/s^2.5), integrated by symplectic Euler-Maruyama. ``noise`` (m/s) and ``noise_rate`` (m/s^2), shape (2, 4),
-    are the noise states (see :func:`set_bilinear`); ``xi`` holds 8 standard normals per sub-step.
+    are the noise states (see :func:`set_bilinear`); ``xi`` holds 8 standard normals per sub-step. The
+    sub-steps alternate between (u, v) and the scratch (u_tmp, v_tmp), whose content is then undefined;
+    ``advance_meander_parallel`` shares the grid's rows among numba's threads (the same result).
     """
     nn, ne = u.shape
     sq = forcing * math.sqrt(h)
@@ -159,57 +172,60 @@ def advance_meander(
                 dx += (-2.0 * zeta * omega * dx - omega * omega * x) * h + sq * xi[8 * s + 4 * c + k]
                 noise_rate[c, k] = dx
                 noise[c, k] = x + dx * h
-        for i in range(1, nn - 1):
+        src_u, src_v, dst_u, dst_v = (u, v, u_tmp, v_tmp) if s % 2 == 0 else (u_tmp, v_tmp, u, v)
+        for i in prange(1, nn - 1):
             for j in range(1, ne - 1):
-                uc = u[i, j]
-                vc = v[i, j]
+                uc = src_u[i, j]
+                vc = src_v[i, j]
                 if uc > 0.0:
-                    du_n = (uc - u[i - 1, j]) * inv_dn
-                    dv_n = (vc - v[i - 1, j]) * inv_dn
+                    du_n = (uc - src_u[i - 1, j]) * inv_dn
+                    dv_n = (vc - src_v[i - 1, j]) * inv_dn
                 else:
-                    du_n = (u[i + 1, j] - uc) * inv_dn
-                    dv_n = (v[i + 1, j] - vc) * inv_dn
+                    du_n = (src_u[i + 1, j] - uc) * inv_dn
+                    dv_n = (src_v[i + 1, j] - vc) * inv_dn
                 if vc > 0.0:
-                    du_e = (uc - u[i, j - 1]) * inv_de
-                    dv_e = (vc - v[i, j - 1]) * inv_de
+                    du_e = (uc - src_u[i, j - 1]) * inv_de
+                    dv_e = (vc - src_v[i, j - 1]) * inv_de
                 else:
-                    du_e = (u[i, j + 1] - uc) * inv_de
-                    dv_e = (v[i, j + 1] - vc) * inv_de
-                lap_u = dif_n * (u[i + 1, j] - 2.0 * uc + u[i - 1, j]) + dif_e * (u[i, j + 1] - 2.0 * uc + u[i, j - 1])
-                lap_v = dif_n * (v[i + 1, j] - 2.0 * vc + v[i - 1, j]) + dif_e * (v[i, j + 1] - 2.0 * vc + v[i, j - 1])
-                u_tmp[i, j] = uc + h * (lap_u - uc * du_n - vc * du_e)
-                v_tmp[i, j] = vc + h * (lap_v - uc * dv_n - vc * dv_e)
-        for i in range(1, nn - 1):
-            for j in range(1, ne - 1):
+                    du_e = (src_u[i, j + 1] - uc) * inv_de
+                    dv_e = (src_v[i, j + 1] - vc) * inv_de
+                lap_u = dif_n * (src_u[i + 1, j] - 2.0 * uc + src_u[i - 1, j]) + dif_e * (
+                    src_u[i, j + 1] - 2.0 * uc + src_u[i, j - 1]
+                )
+                lap_v = dif_n * (src_v[i + 1, j] - 2.0 * vc + src_v[i - 1, j]) + dif_e * (
+                    src_v[i, j + 1] - 2.0 * vc + src_v[i, j - 1]
+                )
+                dst_u[i, j] = uc + h * (lap_u - uc * du_n - vc * du_e)
+                dst_v[i, j] = vc + h * (lap_v - uc * dv_n - vc * dv_e)
+        set_bilinear(dst_u, dst_v, noise, mean_north, mean_east, True)
+    if n_sub % 2 == 1:  # the last sub-step wrote the scratch: the field goes back where the caller keeps it
+        for i in prange(nn):
+            for j in range(ne):
                 u[i, j] = u_tmp[i, j]
                 v[i, j] = v_tmp[i, j]
-        set_bilinear(u, v, noise, mean_north, mean_east, True)
     vmax = 0.0
-    for i in range(nn):
+    for i in prange(nn):
+        row = 0.0
         for j in range(ne):
-            vmax = max(vmax, abs(u[i, j]), abs(v[i, j]))
+            row = max(row, abs(u[i, j]), abs(v[i, j]))
+        vmax = max(vmax, row)
     return vmax
+
+
+advance_meander, advance_meander_parallel = serial_and_parallel(_MEANDER_SIG, _advance_meander)
 
 
 # The update's scalar parameters, by index into its float64 array ``p`` (units as in :func:`update_filaments`).
 P_DT, P_SIGMA_H, P_KZ, P_R0_SQ, P_GAMMA, P_AMPLITUDE, P_FLOOR, P_TOP = range(8)
 P_NORTH_MIN, P_NORTH_MAX, P_EAST_MIN, P_EAST_MAX = range(8, 12)
 P_GRID_NORTH0, P_GRID_EAST0, P_GRID_INV_D_NORTH, P_GRID_INV_D_EAST, P_UNIFORM = range(12, 17)
-N_PARAMS = 17
+P_WATCH, P_WATCH_NORTH_LO, P_WATCH_NORTH_HI, P_WATCH_EAST_LO, P_WATCH_EAST_HI = range(17, 22)
+N_PARAMS = 22
 DEAD = -1.0
 """The age that marks a dead filament's slot (a hole) until :func:`compact_filaments` removes it."""
 
 
-_UPDATE_SIG = UniTuple(_F, 3)(int64, _A, _A, _A, _A, _I, uint64, _A, _A2, _A2)
-
-
-def serial_and_parallel(signature: Any, kernel: Callable[..., Any]) -> tuple[Any, Any]:
-    """``kernel`` (written with ``prange``) compiled twice: serially (``prange`` is ``range``) and with its
-    ``prange`` loop shared among numba's threads (named ``<kernel>_parallel``, cached apart)."""
-    twin = types.FunctionType(kernel.__code__, kernel.__globals__, kernel.__name__ + "_parallel")
-    twin.__qualname__ = kernel.__qualname__ + "_parallel"
-    twin.__doc__ = f"``{kernel.__name__}`` on numba's threads: the same result on any number of them."
-    return njit(signature, cache=True)(kernel), njit(signature, cache=True, parallel=True)(twin)
+_UPDATE_SIG = UniTuple(_F, 3)(int64, _A, _A, _A, _A, _I, uint8[::1], uint64, _A, _A2, _A2)
 
 
 def _update_filaments(
@@ -219,6 +235,7 @@ def _update_filaments(
     z: FArray,
     age: FArray,
     ids: IArray,
+    flag: npt.NDArray[np.uint8],
     step_key: _stream.U64,
     p: FArray,
     grid_u: FArray,
@@ -236,7 +253,8 @@ def _update_filaments(
     on the step's key and the filament alone. Radius R^2 = r0_sq + gamma * age (m^2, m^2/s). A filament dies
     (its age becomes DEAD, its slot a hole) when it leaves the box [north_min, north_max] x [east_min,
     east_max] (m) or its peak amplitude / R^3 (sensor units; amplitude in sensor units m^3) falls below
-    ``floor``; holes are skipped.
+    ``floor``; holes are skipped. With ``p[P_WATCH]`` = 1 each survivor's ``flag`` says whether it ends inside
+    the watch box [north_lo, north_hi] x [east_lo, east_hi] (m), for a window's cell list.
     """
     dt = p[P_DT]
     sd_h = p[P_SIGMA_H] * math.sqrt(dt)
@@ -246,6 +264,8 @@ def _update_filaments(
     g_north0, g_east0 = p[P_GRID_NORTH0], p[P_GRID_EAST0]
     g_inv_dn, g_inv_de = p[P_GRID_INV_D_NORTH], p[P_GRID_INV_D_EAST]
     uniform = p[P_UNIFORM] == 1.0
+    watch = p[P_WATCH] == 1.0
+    w_n0, w_n1, w_e0, w_e1 = p[P_WATCH_NORTH_LO], p[P_WATCH_NORTH_HI], p[P_WATCH_EAST_LO], p[P_WATCH_EAST_HI]
     u0, v0 = grid_u[0, 0], grid_v[0, 0]
     dead, lo, hi = 0.0, math.inf, -math.inf
     for k in prange(n):  # the body is written out here: numba optimises an inlined helper far worse
@@ -286,6 +306,8 @@ def _update_filaments(
         east[k] = pe
         z[k] = pz
         age[k] = a
+        if watch:
+            flag[k] = w_n0 <= pn <= w_n1 and w_e0 <= pe <= w_e1
         lo = min(lo, a)
         hi = max(hi, a)
     return dead, lo, hi

@@ -14,13 +14,18 @@ from __future__ import annotations
 import math
 from typing import NamedTuple, Protocol, runtime_checkable
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
 from plumetrace.validation import check_range
 from plumetrace.world import _kernels
+from plumetrace.world.threads import thread_limit
 
 FArray = npt.NDArray[np.float64]
+
+PARALLEL_MIN_NODES = 20_000
+"""From this many grid nodes on, a meandering field's sub-steps run on every allowed thread."""
 
 
 class FlowGrid(NamedTuple):
@@ -314,7 +319,11 @@ class MeanderingFlow(_GriddedFlow):
         xi = self._xi[: 8 * n_sub]
         self.rng.standard_normal(out=xi)
         g = self._grid
-        self._vmax = _kernels.advance_meander(
+        advance = _kernels.advance_meander
+        if g.v_north.size >= PARALLEL_MIN_NODES and thread_limit() > 1:
+            numba.set_num_threads(thread_limit())
+            advance = _kernels.advance_meander_parallel
+        self._vmax = advance(
             g.v_north, g.v_east, self._u_tmp, self._v_tmp, self._noise, self._noise_rate, xi, h, n_sub,
             g.d_north, g.d_east, self.k_north, self.k_east, self.meander_zeta, self.meander_omega,
             self._forcing, self.mean_north, self.mean_east,

@@ -54,6 +54,10 @@ PARALLEL_MIN_FILAMENTS = 8192
 """Below this many filaments a step runs on one thread (starting the others costs more than they save)."""
 PARALLEL_MIN_POINTS = 2048
 """Below this many points an array query runs on one thread."""
+WINDOW_MIN_FILAMENTS = 50_000
+"""From this many live filaments on, a point query sorts only the filaments of a window around it."""
+WATCH_MARGIN_M = 10.0
+"""A window reaches this far (m) beyond a query's neighbourhood: farther than a vehicle goes in a plume step."""
 
 
 class Filaments(NamedTuple):
@@ -121,6 +125,8 @@ class FilamentPlume:
     _id: npt.NDArray[np.int64]
     _table: FArray
     _cell_of: npt.NDArray[np.int64]
+    _cand: npt.NDArray[np.int64]
+    _flag: npt.NDArray[np.uint8]
     _xi: FArray
 
     def __init__(
@@ -204,17 +210,24 @@ class FilamentPlume:
         self._params = np.zeros(_kernels.N_PARAMS)
         self._capacity = 0
         self._allocate(max(16, int(capacity)))
-        # cell list over the filaments' bounding box (inside the domain): side at least max(extent) / 256, so
-        # at most 257^2 cells
+        # cell list over the filaments' bounding box (inside the domain): side at least max(extent) / 512, so
+        # at most 513^2 cells
         extent = max(north_max - north_min, east_max - east_min)
-        self._min_cell = extent / 256.0
+        self._min_cell = extent / 512.0
         max_cells = (math.ceil((north_max - north_min) / self._min_cell) + 1) * (
             math.ceil((east_max - east_min) / self._min_cell) + 1
         )
         self._cell_start = np.zeros(max_cells + 1, dtype=np.int64)
         self._cell_box = np.zeros((max_cells, 3))
-        self._meta = np.zeros(8)  # set by _cells.build_cells
+        self._meta = np.zeros(_cells.N_META)  # set by _cells.build_cells
         self._dirty = True
+        """The cell list is stale (a step since its build)."""
+        self._mode = _cells.ALL
+        """How the cell list was built: every filament (ALL) or a window's (SCAN, FLAGGED)."""
+        self._watch: tuple[float, float, float, float] | None = None
+        """The window the next step flags filaments in (around the last point query), m."""
+        self._flagged: tuple[float, float, float, float] | None = None
+        """The window the last step flagged filaments in, m."""
 
     # -- storage ---------------------------------------------------------------------------------------------
 
@@ -222,13 +235,14 @@ class FilamentPlume:
         """(Re)allocate the filament buffers for ``capacity`` filaments, keeping the live ones."""
         n = self._n
         for name, dtype in (("_north", np.float64), ("_east", np.float64), ("_z", np.float64),
-                            ("_age", np.float64), ("_id", np.int64)):  # fmt: skip
+                            ("_age", np.float64), ("_id", np.int64), ("_flag", np.uint8)):  # fmt: skip
             new = np.empty(capacity, dtype=dtype)
             if n:
                 new[:n] = getattr(self, name)[:n]
             setattr(self, name, new)
         self._table = np.empty((capacity, 6))
         self._cell_of = np.empty(capacity, dtype=np.int64)
+        self._cand = np.empty(capacity, dtype=np.int64)
         self._capacity = capacity
 
     @property
@@ -289,9 +303,11 @@ class FilamentPlume:
         self._n = n
         g = self.flow.grid()
         uniform = g.v_north.shape == (2, 2) and np.ptp(g.v_north) == 0.0 and np.ptp(g.v_east) == 0.0
+        self._flagged = self._watch if self.n_filaments + k >= WINDOW_MIN_FILAMENTS else None
         self._params[:] = (
             dt, self.sigma_h, self.kz, self.r0**2, self.gamma, self._amplitude, self.floor, self._top,
             *self.domain, g.north0, g.east0, 1.0 / g.d_north, 1.0 / g.d_east, float(uniform),
+            float(self._flagged is not None), *(self._flagged or (0.0, 0.0, 0.0, 0.0)),
         )  # fmt: skip
         threads = self._threads_for(n - self._holes, PARALLEL_MIN_FILAMENTS)
         update = _kernels.update_filaments
@@ -299,8 +315,8 @@ class FilamentPlume:
             numba.set_num_threads(threads)
             update = _kernels.update_filaments_parallel
         dead, lo, hi = update(
-            n, self._north, self._east, self._z, self._age, self._id, _stream.mix(self._motion_key, self.steps),
-            self._params, g.v_north, g.v_east,
+            n, self._north, self._east, self._z, self._age, self._id, self._flag,
+            _stream.mix(self._motion_key, self.steps), self._params, g.v_north, g.v_east,
         )  # fmt: skip
         self._holes += int(dead)
         self._age_range = (lo, hi)
@@ -312,19 +328,45 @@ class FilamentPlume:
 
     # -- concentration ---------------------------------------------------------------------------------------
 
-    def _build_cells(self) -> None:
+    def _build_cells(self, mode: int = _cells.ALL, window: tuple[float, float, float, float] | None = None) -> None:
         _cells.build_cells(
-            self._n, self._north, self._east, self._z, self._age, *self._age_range, self.r0**2, self.gamma,
-            self._amplitude, self.cutoff_level, self.domain[0], self.domain[2], self._min_cell,
-            self._meta, self._cell_start, self._cell_of, self._cell_box, self._table,
+            self._n, self._north, self._east, self._z, self._age, self._flag, mode,
+            np.array(window or (0.0, 0.0, 0.0, 0.0)), *self._age_range, self.r0**2, self.gamma, self._amplitude,
+            self.cutoff_level, self.domain[0], self.domain[2], self._min_cell,
+            self._meta, self._cell_start, self._cand, self._cell_of, self._cell_box, self._table,
         )  # fmt: skip
+        self._mode = mode
         self._dirty = False
 
+    def _window_around(self, north: float, east: float) -> tuple[float, float, float, float]:
+        """A window (m) holding the neighbourhood of the point and WATCH_MARGIN_M more on every side."""
+        cell = _cells.cell_side(
+            *self._age_range, self.r0**2, self.gamma, self._amplitude, self.cutoff_level, self._min_cell
+        )
+        h = (_cells.REACH + 2) * cell + WATCH_MARGIN_M
+        return (north - h, north + h, east - h, east + h)
+
     def concentration_at(self, north: float, east: float, z: float) -> float:
-        """Concentration (sensor units) at one point (north, east) m, altitude z m: the fast scalar path."""
-        if self._dirty:
-            self._build_cells()
-        return _cells.query_point(north, east, z, self._meta, self._cell_start, self._cell_box, self._table)
+        """Concentration (sensor units) at one point (north, east) m, altitude z m: the fast scalar path.
+
+        A large plume (WINDOW_MIN_FILAMENTS) sorts only the filaments of a window around the point: those the
+        step flagged in the window of the last query's point, or, if the point is not inside it, those a scan
+        finds in a window around the point. Every way gives the same number.
+        """
+        if self.n_filaments < WINDOW_MIN_FILAMENTS:
+            if self._dirty or self._mode != _cells.ALL:
+                self._build_cells()
+            return _cells.query_point(north, east, z, self._meta, self._cell_start, self._cell_box, self._table)
+        if self._dirty and self._flagged is not None:
+            self._build_cells(_cells.FLAGGED, self._flagged)
+        c = _cells.UNCOVERED
+        if not self._dirty:
+            c = _cells.query_point(north, east, z, self._meta, self._cell_start, self._cell_box, self._table)
+        if c == _cells.UNCOVERED:
+            self._build_cells(_cells.SCAN, self._window_around(north, east))
+            c = _cells.query_point(north, east, z, self._meta, self._cell_start, self._cell_box, self._table)
+        self._watch = self._window_around(north, east)
+        return c
 
     @overload
     def concentration(self, north: float, east: float, z: float) -> float: ...
@@ -341,7 +383,7 @@ class FilamentPlume:
         shape = n.shape
         flat = [np.ascontiguousarray(a.ravel()) for a in (n, e, zz)]
         res = np.empty(flat[0].size)
-        if self._dirty:
+        if self._dirty or self._mode != _cells.ALL:
             self._build_cells()
         query = _cells.query_points
         threads = self._threads_for(res.size, PARALLEL_MIN_POINTS)

@@ -100,7 +100,8 @@ def build_world(
     launch_altitude: float = 0.0,
 ) -> World:
     """Build the world in the box ``domain`` (north_min, north_max, east_min, east_max), the vehicle at rest at
-    ``launch`` and ``launch_altitude`` m; the plume is developed for ``spinup_s`` s first. Every component draws
+    ``launch`` and ``launch_altitude`` m; the plume is developed for ``spinup_s`` s first, in steps of
+    ``plume_dt_s`` s. Every component draws
     from its own stream of ``numpy.random.SeedSequence(seed)``, so the same seed gives the same world."""
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
     flow: Flow
