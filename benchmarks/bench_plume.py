@@ -112,7 +112,7 @@ def bench_update_kernel(n_live: int, repeats: int) -> float:
     fields = [getattr(plume, k)[:n].copy() for k in ("_north", "_east", "_z", "_age", "_id")]
     g = flow.grid()
     p = plume._params.copy()  # as the last step set them, with a short dt and no removal
-    p[_kernels.P_DT], p[_kernels.P_FLOOR] = 1e-3, 0.0
+    p[_kernels.P_DT], p[_kernels.P_AGE_MAX] = 1e-3, math.inf
     p[[_kernels.P_NORTH_MIN, _kernels.P_NORTH_MAX, _kernels.P_EAST_MIN, _kernels.P_EAST_MAX]] = -1e9, 1e9, -1e9, 1e9
     steps = max(1, int(2e6 // n))
     flag = np.zeros(n, dtype=np.uint8)

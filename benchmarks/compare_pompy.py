@@ -27,18 +27,21 @@ Wind: pompy has no uniform-wind class, so its own ``WindModel`` (31 x 13 nodes, 
 noise off (``noise_gain=0``): a field that is exactly 0.1 m/s everywhere, sampled per puff by its
 ``RectBivariateSpline`` interpolators as in any pompy run, and updated every step; ``wind.update()`` is
 called once before the first plume update (pompy builds its interpolators only in an update). plumetrace
-uses ``UniformFlow`` (a 2 x 2 grid, still bilinearly interpolated in the kernel). A second pompy run swaps
-the ``WindModel`` for a constant-velocity object (its ``velocity_at_pos`` returns the same array): pompy's
-cheapest possible update, with no interpolation at all, reported as a bound.
+uses ``UniformFlow`` (a constant velocity: its kernel does not interpolate it). A second pompy run swaps the
+``WindModel`` for a constant-velocity object (its ``velocity_at_pos`` returns the same array): pompy's cheapest
+possible update, with no interpolation either, the like-for-like row beside the headline.
 
-What is timed (wall clock, ``time.perf_counter``):
+What is timed: CPU time of the process (``time.process_time``; plumetrace with ``threads=1``, both pinned to
+one core), not wall time, so that other work on a shared machine does not count:
 
 - filament updates per second: the sum over steps of the live filaments after the step, divided by the time
   of the plume's update calls alone (pompy ``PlumeModel.update``; plumetrace ``FilamentPlume.step``: Poisson
-  release, the normals from the Generator, the compiled kernel); real-time factor: ``--duration`` over the
-  time of the whole loop (plume update + flow/wind update). The query and grid measurements below are
-  taken at two moments of the same run (the first step after which 1,000, then 10,000 filaments are
-  alive) and are not part of either time.
+  release and the compiled kernel with its counter-based normals); real-time factor: ``--duration`` over the
+  time of the whole loop (plume update + flow/wind update). The headline is the plume growing from zero over
+  ``--duration``; a second plume in a domain 105 m long (filaments leave 1000 s after release) is spun up
+  untimed for 1100 s and then timed for 100 steps with about 1e4 filaments alive: the steady state. The query
+  and grid measurements below are taken at two moments of the growing run (the first step after which 1,000,
+  then 10,000 filaments are alive) and are not part of either time.
 - point queries per second, 10,800 queries (9 Hz for 1200 s) at the same points for both: inside the plume,
   distributed as its filaments are (along the centreline from the source to the oldest filament's distance,
   across it with the dispersion's spread), at z = 0. pompy has no cell list: its point query
@@ -103,6 +106,10 @@ def configuration(dt: float, duration: float, seed: int) -> dict[str, Any]:
         "seed": seed,
         "z": 0.0,  # m: source, queries and grid
         "snapshots": [1000, 10000],  # live filaments at which queries and the grid are timed
+        # steady state: filaments leave 1000 s after release, so 1e4 stay alive; spun up, then timed
+        "steady_domain": [0.0, 5.0 + 0.1 * 1000.0, -60.0, 60.0],
+        "steady_spinup": 1100.0,  # s, not timed
+        "steady_steps": 100,
         "n_queries": 10_800,
         "grid_shape": [200, 80],
         "wind_nodes": [31, 13],  # pompy WindModel nodes along x (north) and y (east): 10 m spacing
@@ -129,14 +136,18 @@ def grid_axes(cfg: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     return n0 + dn * (np.arange(nx) + 0.5), e0 + de * (np.arange(ny) + 0.5)
 
 
+CLOCK = time.process_time
+"""Every figure is CPU time of the process (one thread on one pinned core), not wall time."""
+
+
 def timed(fn: Callable[[], object], min_time: float = 0.2, max_runs: int = 20) -> float:
-    """Median wall time (s) of ``fn`` over runs repeated until ``min_time`` has passed (1 to ``max_runs``)."""
+    """Median CPU time (s) of ``fn`` over runs repeated until ``min_time`` has passed (1 to ``max_runs``)."""
     times: list[float] = []
-    start = time.perf_counter()
-    while not times or (time.perf_counter() - start < min_time and len(times) < max_runs):
-        t = time.perf_counter()
+    start = CLOCK()
+    while not times or (CLOCK() - start < min_time and len(times) < max_runs):
+        t = CLOCK()
         fn()
-        times.append(time.perf_counter() - t)
+        times.append(CLOCK() - t)
     return statistics.median(times)
 
 
@@ -154,11 +165,11 @@ def run_loop(
     updates = 0
     snaps: dict[str, Any] = {}
     for _ in range(steps):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         step_plume()
-        t1 = time.perf_counter()
+        t1 = CLOCK()
         step_flow()
-        t2 = time.perf_counter()
+        t2 = CLOCK()
         t_plume += t1 - t0
         t_loop += t2 - t0
         n = n_live()
@@ -177,10 +188,28 @@ def run_loop(
     }
 
 
+def run_steady(
+    cfg: dict[str, Any], step_plume: Callable[[], None], step_flow: Callable[[], None], n_live: Callable[[], int]
+) -> dict[str, Any]:
+    """Spin a plume up (untimed) to its steady state, then time ``steady_steps`` steps of it."""
+    for _ in range(round(cfg["steady_spinup"] / cfg["dt"])):
+        step_plume()
+        step_flow()
+    t_plume = 0.0
+    updates = 0
+    for _ in range(cfg["steady_steps"]):
+        t0 = CLOCK()
+        step_plume()
+        t_plume += CLOCK() - t0
+        step_flow()
+        updates += n_live()
+    return {"updates_per_s": updates / t_plume, "live": updates / cfg["steady_steps"]}
+
+
 # -- plumetrace's half (this process) ----------------------------------------------------------------------
 
 
-def plumetrace_half(cfg: dict[str, Any]) -> dict[str, Any]:
+def plumetrace_plume(cfg: dict[str, Any], domain: list[float]) -> tuple[Any, Any]:
     from plumetrace.world.flow import UniformFlow
     from plumetrace.world.plume import FilamentPlume
 
@@ -188,7 +217,7 @@ def plumetrace_half(cfg: dict[str, Any]) -> dict[str, Any]:
     plume = FilamentPlume(
         flow,
         tuple(cfg["source"]),
-        tuple(cfg["domain"]),
+        tuple(domain),
         cfg["seed"],
         source_altitude=cfg["z"],
         release_rate=cfg["release_rate"],
@@ -197,7 +226,13 @@ def plumetrace_half(cfg: dict[str, Any]) -> dict[str, Any]:
         sigma_h=cfg["sigma_h"],
         kz=0.0,
         floor=0.0,
+        threads=1,  # one core, as pompy
     )
+    return plume, flow
+
+
+def plumetrace_half(cfg: dict[str, Any]) -> dict[str, Any]:
+    plume, flow = plumetrace_plume(cfg, cfg["domain"])
     z = cfg["z"]
     dt = cfg["dt"]
 
@@ -239,17 +274,20 @@ def plumetrace_half(cfg: dict[str, Any]) -> dict[str, Any]:
 
     res = run_loop(cfg, lambda: plume.step(dt), lambda: flow.step(dt), lambda: plume.n_filaments, snapshot)
     res["spread_east_m"] = float(np.std(plume.filaments().east))
+    held, held_flow = plumetrace_plume(cfg, cfg["steady_domain"])
+    res["steady"] = run_steady(cfg, lambda: held.step(dt), lambda: held_flow.step(dt), lambda: held.n_filaments)
     return res
 
 
 # -- pompy's half (a subprocess in benchmarks/.venv-pompy) -------------------------------------------------
 
 
-def pompy_half(cfg: dict[str, Any], stub_wind: bool) -> dict[str, Any]:
-    from pompy import models, processors
+def pompy_plume(cfg: dict[str, Any], domain: list[float], stub_wind: bool) -> tuple[Any, Any, Any]:
+    """pompy's plume, wind and region over ``domain``."""
+    from pompy import models
 
     rng = np.random.RandomState(cfg["seed"])
-    n0, n1, e0, e1 = cfg["domain"]
+    n0, n1, e0, e1 = domain
     region = models.Rectangle(x_min=n0, x_max=n1, y_min=e0, y_max=e1)
     dt = cfg["dt"]
     z = cfg["z"]
@@ -285,6 +323,15 @@ def pompy_half(cfg: dict[str, Any], stub_wind: bool) -> dict[str, Any]:
         max_num_puffs=10**9,
         rng=rng,
     )
+    return plume, wind, region
+
+
+def pompy_half(cfg: dict[str, Any], stub_wind: bool) -> dict[str, Any]:
+    from pompy import processors
+
+    plume, wind, region = pompy_plume(cfg, cfg["domain"], stub_wind)
+    dt = cfg["dt"]
+    z = cfg["z"]
     calc = processors.ConcentrationValueCalculator(cfg["puff_content"])
     generator = processors.ConcentrationArrayGenerator(
         region, z, cfg["grid_shape"][0], cfg["grid_shape"][1], cfg["puff_content"]
@@ -339,6 +386,8 @@ def pompy_half(cfg: dict[str, Any], stub_wind: bool) -> dict[str, Any]:
         None if stub_wind else snapshot,
     )
     res["spread_east_m"] = float(np.std(plume.puff_array[:, 1]))
+    held, held_wind, _ = pompy_plume(cfg, cfg["steady_domain"], stub_wind)
+    res["steady"] = run_steady(cfg, lambda: held.update(dt), lambda: held_wind.update(dt), lambda: len(held.puffs))
     return res
 
 
@@ -411,8 +460,13 @@ def report(cfg: dict[str, Any], ours: list[dict[str, Any]], theirs: list[dict[st
         rows.append((label, f"{1e3 * p:,.3g}", f"{1e3 * o:,.3g}", f"{p / o:,.0f}x"))
 
     o_upd = median_of(ours, "updates_per_s")
-    rate_row("filament (puff) updates/s", median_of(pw, "updates_per_s"), o_upd)
-    rate_row("filament updates/s, pompy with a constant-velocity stub wind", median_of(ps, "updates_per_s"), o_upd)
+    rate_row("filament (puff) updates/s, growing plume (headline)", median_of(pw, "updates_per_s"), o_upd)
+    rate_row("filament updates/s, growing plume, pompy with a constant wind", median_of(ps, "updates_per_s"), o_upd)
+    o_held = median_of(ours, "steady", "updates_per_s")
+    held = f"steady state, about {median_of(ours, 'steady', 'live'):,.0f} live"
+    rate_row(f"filament updates/s, {held}", median_of(pw, "steady", "updates_per_s"), o_held)
+    p_held = median_of(ps, "steady", "updates_per_s")
+    rate_row(f"filament updates/s, {held}, pompy with a constant wind", p_held, o_held)
     rows.append(
         (
             f"live filaments at {cfg['duration']:g} s",
@@ -423,7 +477,7 @@ def report(cfg: dict[str, Any], ours: list[dict[str, Any]], theirs: list[dict[st
     )
     rate_row("real-time factor (plume + flow step)", median_of(pw, "real_time_factor"),
              median_of(ours, "real_time_factor"), "{:,.1f}")  # fmt: skip
-    rate_row("real-time factor, pompy with the stub wind", median_of(ps, "real_time_factor"),
+    rate_row("real-time factor, pompy with a constant wind", median_of(ps, "real_time_factor"),
              median_of(ours, "real_time_factor"), "{:,.1f}")  # fmt: skip
     for target in cfg["snapshots"]:
         key = str(target)

@@ -86,9 +86,9 @@ def state(n: int) -> tuple[np.ndarray, ...]:
 def update_params(flow: UniformFlow) -> np.ndarray:
     g = flow.grid()
     p = np.zeros(_kernels.N_PARAMS)
-    p[_kernels.P_DT], p[_kernels.P_SIGMA_H], p[_kernels.P_KZ] = 1.0, 0.1, 1.5e-3
-    p[_kernels.P_R0_SQ], p[_kernels.P_GAMMA], p[_kernels.P_AMPLITUDE] = 0.01, 2.5e-4, 2.1
-    p[_kernels.P_FLOOR], p[_kernels.P_TOP] = 0.0, math.inf
+    p[[_kernels.P_DT, _kernels.P_SIGMA_H, _kernels.P_KZ, _kernels.P_AGE_MAX, _kernels.P_TOP]] = (
+        1.0, 0.1, 1.5e-3, math.inf, math.inf,
+    )  # fmt: skip
     p[[_kernels.P_NORTH_MIN, _kernels.P_NORTH_MAX, _kernels.P_EAST_MIN, _kernels.P_EAST_MAX]] = -1e9, 1e9, -1e9, 1e9
     p[[_kernels.P_GRID_NORTH0, _kernels.P_GRID_EAST0]] = g.north0, g.east0
     p[[_kernels.P_GRID_INV_D_NORTH, _kernels.P_GRID_INV_D_EAST]] = 1.0 / g.d_north, 1.0 / g.d_east

@@ -60,16 +60,25 @@ def stream_normals(step_key: int, ids: np.ndarray) -> np.ndarray:
     return np.array([[_stream.normal(key, j, 3) for key in keys] for j in range(3)])
 
 
-def update_params(dt, sigma_h, kz, r0_sq, gamma, amp, floor, top, box, grid) -> np.ndarray:
+def update_params(dt, sigma_h, kz, age_max, top, box, grid) -> np.ndarray:
     """The update's parameter array, by the kernels' P_* indices."""
     p = np.empty(kernels.N_PARAMS)
-    p[[kernels.P_DT, kernels.P_SIGMA_H, kernels.P_KZ, kernels.P_R0_SQ, kernels.P_GAMMA]] = dt, sigma_h, kz, r0_sq, gamma
-    p[[kernels.P_AMPLITUDE, kernels.P_FLOOR, kernels.P_TOP]] = amp, floor, top
+    p[[kernels.P_DT, kernels.P_SIGMA_H, kernels.P_KZ, kernels.P_AGE_MAX, kernels.P_TOP]] = dt, sigma_h, kz, age_max, top
     p[[kernels.P_NORTH_MIN, kernels.P_NORTH_MAX, kernels.P_EAST_MIN, kernels.P_EAST_MAX]] = box
     p[[kernels.P_GRID_NORTH0, kernels.P_GRID_EAST0]] = grid[:2]
     p[[kernels.P_GRID_INV_D_NORTH, kernels.P_GRID_INV_D_EAST]] = 1.0 / grid[2], 1.0 / grid[3]
     p[kernels.P_UNIFORM] = 0.0
     return p
+
+
+def test_age_at_floor_is_where_the_peak_reaches_the_floor() -> None:
+    r0_sq, gamma, amp, floor = 0.01, 2.5e-3, 0.05, 0.02
+    a = kernels.age_at_floor(r0_sq, gamma, amp, floor)
+    peak = amp / (r0_sq + gamma * np.array([a * (1 - 1e-9), a * (1 + 1e-9)])) ** 1.5
+    assert peak[0] > floor > peak[1]
+    assert kernels.age_at_floor(r0_sq, gamma, amp, 0.0) == math.inf
+    assert kernels.age_at_floor(r0_sq, 0.0, amp, floor) == math.inf  # never grows, never fades
+    assert kernels.age_at_floor(r0_sq, gamma, amp, 1e6) < 0.0  # below the floor from the start
 
 
 @pytest.mark.parametrize(("seed", "parallel", "uniform"), [(0, False, False), (1, False, True), (2, True, False)])
@@ -89,7 +98,7 @@ def test_filament_update_matches_reference(seed: int, parallel: bool, uniform: b
     box = (-35.0, 35.0, 10.0, 55.0)
     s0 = (north.copy(), east.copy(), z.copy(), age.copy(), ids.copy())
     update = kernels.update_filaments_parallel if parallel else kernels.update_filaments
-    params = update_params(dt, sigma_h, kz, r0_sq, gamma, amp, floor, top, box, grid)
+    params = update_params(dt, sigma_h, kz, kernels.age_at_floor(r0_sq, gamma, amp, floor), top, box, grid)
     params[kernels.P_UNIFORM] = float(uniform)
     watch = (-10.0, 20.0, 15.0, 40.0)
     params[[kernels.P_WATCH, kernels.P_WATCH_NORTH_LO, kernels.P_WATCH_NORTH_HI]] = 1.0, watch[0], watch[1]

@@ -9,7 +9,8 @@ callers: metres, seconds, m/s; the plume's concentrations are sensor units.
   grid's edges, i.e. constant outside it).
 - :func:`set_bilinear`, :func:`advance_meander`: the Farrell flow field, its coloured-noise boundary values
   and its sub-steps.
-- ``update_filaments``, ``update_filaments_parallel``: advection, dispersion, growth and removal of filaments (a
+- :func:`age_at_floor`: the age at which a filament fades below the plume's floor.
+- ``update_filaments``, ``update_filaments_parallel``: advection, dispersion, ageing and removal of filaments (a
   dead one leaves a hole), serial or on numba's threads (:func:`serial_and_parallel` compiles both from one
   source); :func:`compact_filaments` closes the holes.
 
@@ -216,13 +217,27 @@ advance_meander, advance_meander_parallel = serial_and_parallel(_MEANDER_SIG, _a
 
 
 # The update's scalar parameters, by index into its float64 array ``p`` (units as in :func:`update_filaments`).
-P_DT, P_SIGMA_H, P_KZ, P_R0_SQ, P_GAMMA, P_AMPLITUDE, P_FLOOR, P_TOP = range(8)
-P_NORTH_MIN, P_NORTH_MAX, P_EAST_MIN, P_EAST_MAX = range(8, 12)
-P_GRID_NORTH0, P_GRID_EAST0, P_GRID_INV_D_NORTH, P_GRID_INV_D_EAST, P_UNIFORM = range(12, 17)
-P_WATCH, P_WATCH_NORTH_LO, P_WATCH_NORTH_HI, P_WATCH_EAST_LO, P_WATCH_EAST_HI = range(17, 22)
-N_PARAMS = 22
+P_DT, P_SIGMA_H, P_KZ, P_AGE_MAX, P_TOP = range(5)
+P_NORTH_MIN, P_NORTH_MAX, P_EAST_MIN, P_EAST_MAX = range(5, 9)
+P_GRID_NORTH0, P_GRID_EAST0, P_GRID_INV_D_NORTH, P_GRID_INV_D_EAST, P_UNIFORM = range(9, 14)
+P_WATCH, P_WATCH_NORTH_LO, P_WATCH_NORTH_HI, P_WATCH_EAST_LO, P_WATCH_EAST_HI = range(14, 19)
+N_PARAMS = 19
 DEAD = -1.0
 """The age that marks a dead filament's slot (a hole) until :func:`compact_filaments` removes it."""
+
+
+def age_at_floor(r0_sq: float, gamma: float, amplitude: float, floor: float) -> float:
+    """The age (s) beyond which a filament's peak amplitude / R^3, R^2 = r0_sq + gamma * age, is below ``floor``.
+
+    Units: m^2, m^2/s, sensor units m^3, sensor units; inf when nothing fades below ``floor`` (0 or gamma 0 with
+    the first peak above it), -1 when even the first peak is below it.
+    """
+    if floor <= 0.0:
+        return math.inf
+    r2_max = (amplitude / floor) ** (2.0 / 3.0)  # peak >= floor while R^2 <= r2_max
+    if r2_max < r0_sq:
+        return -1.0
+    return math.inf if gamma == 0.0 else (r2_max - r0_sq) / gamma
 
 
 _UPDATE_SIG = UniTuple(_F, 3)(int64, _A, _A, _A, _A, _I, uint8[::1], uint64, _A, _A2, _A2)
@@ -246,20 +261,20 @@ def _update_filaments(
     ``p`` holds the parameters by the P_* indices. Each filament moves with the bilinearly interpolated flow
     (grid as in :func:`interp_point`, m/s; its origin and 1 / spacing in ``p``; with ``p[P_UNIFORM]`` = 1 the
     grid is one constant velocity, ``grid_u[0, 0]``, ``grid_v[0, 0]``, not interpolated) plus a white-noise
-    velocity integrated exactly, ``sigma_h * sqrt(dt) * N(0, 1)`` per horizontal axis (``sigma_h`` in m/s^0.5), and
-    random-walks vertically by ``sqrt(2 kz dt) * N(0, 1)`` (``kz`` in m^2/s) above a reflecting bottom z = 0
-    and below a reflecting ``top`` (m; ``inf`` for none). Filament ``ids[k]``'s normals are
+    velocity integrated exactly, ``sigma_h * sqrt(dt) * N(0, 1)`` per horizontal axis (``sigma_h`` in
+    m/s^0.5), and random-walks vertically by ``sqrt(2 kz dt) * N(0, 1)`` (``kz`` in m^2/s) above a reflecting
+    bottom z = 0 and below a reflecting ``top`` (m; ``inf`` for none). Filament ``ids[k]``'s normals are
     ``_stream.normal(mix(step_key, ids[k]), j, 3)`` for j = 0 (north), 1 (east), 2 (vertical), so they depend
-    on the step's key and the filament alone. Radius R^2 = r0_sq + gamma * age (m^2, m^2/s). A filament dies
-    (its age becomes DEAD, its slot a hole) when it leaves the box [north_min, north_max] x [east_min,
-    east_max] (m) or its peak amplitude / R^3 (sensor units; amplitude in sensor units m^3) falls below
-    ``floor``; holes are skipped. With ``p[P_WATCH]`` = 1 each survivor's ``flag`` says whether it ends inside
-    the watch box [north_lo, north_hi] x [east_lo, east_hi] (m), for a window's cell list.
+    on the step's key and the filament alone. A filament dies (its age becomes DEAD, its slot a hole) when it
+    leaves the box [north_min, north_max] x [east_min, east_max] (m) or its age passes ``age_max`` (s; see
+    :func:`age_at_floor`: its peak is then below the plume's floor); holes are skipped. With ``p[P_WATCH]`` = 1
+    each survivor's ``flag`` says whether it ends inside the watch box [north_lo, north_hi] x [east_lo,
+    east_hi] (m), for a window's cell list.
     """
     dt = p[P_DT]
     sd_h = p[P_SIGMA_H] * math.sqrt(dt)
     sd_z = math.sqrt(2.0 * p[P_KZ] * dt)
-    top, r0_sq, gamma, amplitude, floor = p[P_TOP], p[P_R0_SQ], p[P_GAMMA], p[P_AMPLITUDE], p[P_FLOOR]
+    top, age_max = p[P_TOP], p[P_AGE_MAX]
     north_min, north_max, east_min, east_max = p[P_NORTH_MIN], p[P_NORTH_MAX], p[P_EAST_MIN], p[P_EAST_MAX]
     g_north0, g_east0 = p[P_GRID_NORTH0], p[P_GRID_EAST0]
     g_inv_dn, g_inv_de = p[P_GRID_INV_D_NORTH], p[P_GRID_INV_D_EAST]
@@ -291,14 +306,7 @@ def _update_filaments(
             if pz > top:
                 pz = max(2.0 * top - pz, 0.0)
         a = age[k] + dt
-        r2 = r0_sq + gamma * a
-        if (
-            amplitude / (r2 * math.sqrt(r2)) < floor
-            or pn < north_min
-            or pn > north_max
-            or pe < east_min
-            or pe > east_max
-        ):
+        if a > age_max or pn < north_min or pn > north_max or pe < east_min or pe > east_max:
             age[k] = DEAD
             dead += 1.0
             continue

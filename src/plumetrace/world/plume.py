@@ -196,6 +196,7 @@ class FilamentPlume:
         self.mass_per_filament = self.strength_g_per_min / 60.0 / self.release_rate
         """Dye per filament Q, g."""
         self._amplitude = self.sensor_scale * self.mass_per_filament / _TWO_PI_15
+        self._age_max = _kernels.age_at_floor(self.r0**2, self.gamma, self._amplitude, self.floor)
 
         self.t = float(flow.t if t0 is None else t0)
         self.released_total = 0
@@ -305,8 +306,8 @@ class FilamentPlume:
         uniform = g.v_north.shape == (2, 2) and np.ptp(g.v_north) == 0.0 and np.ptp(g.v_east) == 0.0
         self._flagged = self._watch if self.n_filaments + k >= WINDOW_MIN_FILAMENTS else None
         self._params[:] = (
-            dt, self.sigma_h, self.kz, self.r0**2, self.gamma, self._amplitude, self.floor, self._top,
-            *self.domain, g.north0, g.east0, 1.0 / g.d_north, 1.0 / g.d_east, float(uniform),
+            dt, self.sigma_h, self.kz, self._age_max, self._top, *self.domain,
+            g.north0, g.east0, 1.0 / g.d_north, 1.0 / g.d_east, float(uniform),
             float(self._flagged is not None), *(self._flagged or (0.0, 0.0, 0.0, 0.0)),
         )  # fmt: skip
         threads = self._threads_for(n - self._holes, PARALLEL_MIN_FILAMENTS)
