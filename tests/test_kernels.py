@@ -47,7 +47,8 @@ def test_interpolation_matches_reference(seed: int) -> None:
     north = rng.uniform(-60.0, 60.0, 500)  # also outside the grid: clamped
     east = rng.uniform(-20.0, 80.0, 500)
     out_n, out_e = np.empty(500), np.empty(500)
-    kernels.interp_points(north, east, *grid, out_n, out_e)
+    n0, e0, dn, de, u, v = grid
+    kernels.interp_points(north, east, n0, e0, 1.0 / dn, 1.0 / de, u, v, out_n, out_e)
     ref_n, ref_e = ref_interp(north, east, grid)
     np.testing.assert_allclose(out_n, ref_n, rtol=1e-13, atol=1e-16)
     np.testing.assert_allclose(out_e, ref_e, rtol=1e-13, atol=1e-16)
@@ -59,25 +60,51 @@ def stream_normals(step_key: int, ids: np.ndarray) -> np.ndarray:
     return np.array([[_stream.normal(key, j, 3) for key in keys] for j in range(3)])
 
 
-@pytest.mark.parametrize("seed", range(3))
-def test_filament_update_matches_reference(seed: int) -> None:
+def update_params(dt, sigma_h, kz, age_max, top, box, grid) -> np.ndarray:
+    """The update's parameter array, by the kernels' P_* indices."""
+    p = np.empty(kernels.N_PARAMS)
+    p[[kernels.P_DT, kernels.P_SIGMA_H, kernels.P_KZ, kernels.P_AGE_MAX, kernels.P_TOP]] = dt, sigma_h, kz, age_max, top
+    p[[kernels.P_NORTH_MIN, kernels.P_NORTH_MAX, kernels.P_EAST_MIN, kernels.P_EAST_MAX]] = box
+    p[[kernels.P_GRID_NORTH0, kernels.P_GRID_EAST0]] = grid[:2]
+    p[[kernels.P_GRID_INV_D_NORTH, kernels.P_GRID_INV_D_EAST]] = 1.0 / grid[2], 1.0 / grid[3]
+    p[kernels.P_UNIFORM] = 0.0
+    return p
+
+
+def test_age_at_floor_is_where_the_peak_reaches_the_floor() -> None:
+    r0_sq, gamma, amp, floor = 0.01, 2.5e-3, 0.05, 0.02
+    a = kernels.age_at_floor(r0_sq, gamma, amp, floor)
+    peak = amp / (r0_sq + gamma * np.array([a * (1 - 1e-9), a * (1 + 1e-9)])) ** 1.5
+    assert peak[0] > floor > peak[1]
+    assert kernels.age_at_floor(r0_sq, gamma, amp, 0.0) == math.inf
+    assert kernels.age_at_floor(r0_sq, 0.0, amp, floor) == math.inf  # never grows, never fades
+    assert kernels.age_at_floor(r0_sq, gamma, amp, 1e6) < 0.0  # below the floor from the start
+
+
+@pytest.mark.parametrize(("seed", "parallel", "uniform"), [(0, False, False), (1, False, True), (2, True, False)])
+def test_filament_update_matches_reference(seed: int, parallel: bool, uniform: bool) -> None:
+    """Serial and parallel kernels, a gridded flow and a uniform one (not interpolated), against NumPy."""
     rng = np.random.default_rng(seed)
-    n, cap = 3000, 3500
-    grid = random_grid(rng)
-    north, east, z, age = (np.zeros(cap) for _ in range(4))
-    ids = np.zeros(cap, dtype=np.int64)
-    north[:n] = rng.uniform(-40.0, 40.0, n)
-    east[:n] = rng.uniform(5.0, 60.0, n)
-    z[:n] = rng.uniform(0.0, 4.0, n)
-    age[:n] = rng.uniform(0.0, 3000.0, n)
-    ids[:n] = rng.permutation(10 * n)[:n]
+    n = 3000
+    grid = (0.0, 0.0, 1.0, 1.0, np.full((2, 2), 0.07), np.full((2, 2), -0.05)) if uniform else random_grid(rng)
+    north = rng.uniform(-40.0, 40.0, n)
+    east = rng.uniform(5.0, 60.0, n)
+    z = rng.uniform(0.0, 4.0, n)
+    age = rng.uniform(0.0, 3000.0, n)
+    age[::50] = kernels.DEAD  # holes are skipped
+    ids = rng.permutation(10 * n)[:n].astype(np.int64)
     step_key = 0x1234_5678_9ABC_DEF0 + seed
     dt, sigma_h, kz, r0_sq, gamma, amp, floor, top = 0.7, 0.3, 0.2, 0.01, 2.5e-3, 0.05, 0.02, 3.0
     box = (-35.0, 35.0, 10.0, 55.0)
-    s0 = (north[:n].copy(), east[:n].copy(), z[:n].copy(), age[:n].copy(), ids[:n].copy())
-    live = kernels.update_filaments(
-        n, north, east, z, age, ids, step_key, dt, sigma_h, kz, r0_sq, gamma, amp, floor, top, *box, *grid
-    )
+    s0 = (north.copy(), east.copy(), z.copy(), age.copy(), ids.copy())
+    update = kernels.update_filaments_parallel if parallel else kernels.update_filaments
+    params = update_params(dt, sigma_h, kz, kernels.age_at_floor(r0_sq, gamma, amp, floor), top, box, grid)
+    params[kernels.P_UNIFORM] = float(uniform)
+    watch = (-10.0, 20.0, 15.0, 40.0)
+    params[[kernels.P_WATCH, kernels.P_WATCH_NORTH_LO, kernels.P_WATCH_NORTH_HI]] = 1.0, watch[0], watch[1]
+    params[[kernels.P_WATCH_EAST_LO, kernels.P_WATCH_EAST_HI]] = watch[2], watch[3]
+    flag = np.full(n, 7, dtype=np.uint8)
+    dead, age_lo, age_hi = update(n, north, east, z, age, ids, flag, step_key, params, grid[4], grid[5])
 
     # reference
     xi = stream_normals(step_key, s0[4])
@@ -88,14 +115,26 @@ def test_filament_update_matches_reference(seed: int) -> None:
     rz = np.where(rz > top, 2 * top - rz, rz)
     ra = s0[3] + dt
     rp = amp / (r0_sq + gamma * ra) ** 1.5
-    keep = (rp >= floor) & (rn >= box[0]) & (rn <= box[1]) & (re >= box[2]) & (re <= box[3])
-    assert 0 < keep.sum() < n  # both removal causes and survivors are exercised
-    assert (rp < floor).any() and ((rn < box[0]) | (re > box[3])).any()
-    assert live == keep.sum()
+    was = s0[3] >= 0.0
+    keep = was & (rp >= floor) & (rn >= box[0]) & (rn <= box[1]) & (re >= box[2]) & (re <= box[3])
+    assert 0 < keep.sum() < was.sum()  # both removal causes and survivors are exercised
+    assert (was & (rp < floor)).any() and (was & ((rn < box[0]) | (re > box[3]))).any()
+    assert dead == (was & ~keep).sum()
+    assert (age_lo, age_hi) == (ra[keep].min(), ra[keep].max())
     for got, want in ((north, rn), (east, re), (z, rz), (age, ra)):
-        np.testing.assert_allclose(got[:live], want[keep], rtol=1e-12, atol=1e-12)
-    np.testing.assert_array_equal(ids[:live], s0[4][keep])  # the survivors keep their order and ids
-    assert np.all(z[:live] >= 0.0) and np.all(z[:live] <= top)
+        np.testing.assert_allclose(got[keep], want[keep], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(age[~keep], kernels.DEAD)  # the dead and the holes are holes
+    inside = (rn >= watch[0]) & (rn <= watch[1]) & (re >= watch[2]) & (re <= watch[3])
+    np.testing.assert_array_equal(flag[keep], inside[keep])  # each survivor says whether it is in the watch box
+    assert 0 < inside[keep].sum() < keep.sum()
+    np.testing.assert_array_equal(ids, s0[4])
+    assert np.all(z[keep] >= 0.0) and np.all(z[keep] <= top)
+    # closing the holes keeps the survivors in order
+    live = kernels.compact_filaments(n, north, east, z, age, ids)
+    assert live == keep.sum()
+    np.testing.assert_array_equal(ids[:live], s0[4][keep])
+    np.testing.assert_allclose(north[:live], rn[keep], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(age[:live], ra[keep])
 
 
 R0_SQ, GAMMA, AMP = 0.0025, 1e-3, 5e-5  # m^2, m^2/s, sensor units m^3: peaks from about 1 down below 1e-7
@@ -130,20 +169,32 @@ def cell_buffers(n: int, min_cell: float, max_cells: int | None = None) -> dict[
     if max_cells is None:
         max_cells = (math.ceil(110.0 / min_cell) + 1) * (math.ceil(40.0 / min_cell) + 1)
     return {
-        "meta": np.zeros(8),
+        "meta": np.zeros(cells.N_META),
         "start": np.zeros(max_cells + 1, dtype=np.int64),
+        "cand": np.zeros(max(n, 1), dtype=np.int64),
         "cell_of": np.zeros(max(n, 1), dtype=np.int64),
         "box": np.empty((max_cells, 3)),
         "table": np.empty((max(n, 1), 6)),
     }
 
 
-def build(f: dict[str, np.ndarray], min_cell: float, max_cells: int | None = None) -> dict[str, np.ndarray]:
+def build(
+    f: dict[str, np.ndarray],
+    min_cell: float,
+    max_cells: int | None = None,
+    mode: int = cells.ALL,
+    window: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
+    flag: np.ndarray | None = None,
+) -> dict[str, np.ndarray]:
     n = f["north"].size
     b = cell_buffers(n, min_cell, max_cells)
+    live = f["age"][f["age"] >= 0.0]
+    age_lo, age_hi = (live.min(), live.max()) if live.size else (math.inf, -math.inf)
+    flag = np.zeros(max(n, 1), dtype=np.uint8) if flag is None else flag
     cells.build_cells(
-        n, *(np.ascontiguousarray(f[k]) for k in ("north", "east", "z", "age")), R0_SQ, GAMMA, AMP, CUTOFF_LEVEL,
-        NORTH0, EAST0, min_cell, b["meta"], b["start"], b["cell_of"], b["box"], b["table"],
+        n, *(np.ascontiguousarray(f[k]) for k in ("north", "east", "z", "age")), flag, mode, np.array(window),
+        age_lo, age_hi, R0_SQ, GAMMA, AMP, CUTOFF_LEVEL, NORTH0, EAST0, min_cell,
+        b["meta"], b["start"], b["cand"], b["cell_of"], b["box"], b["table"],
     )  # fmt: skip
     return b
 
@@ -155,8 +206,10 @@ def binned_query(
     lists = (b["meta"], b["start"], b["box"], b["table"])
     if scalar:
         return np.array([cells.query_point(a, c, d, *lists) for a, c, d in zip(pn, pe, pz, strict=True)])
-    out = np.empty(pn.size)
+    out, out_parallel = np.empty(pn.size), np.empty(pn.size)
     cells.query_points(pn, pe, pz, out, *lists)
+    cells.query_points_parallel(pn, pe, pz, out_parallel, *lists)
+    np.testing.assert_array_equal(out_parallel, out)
     return out
 
 
@@ -273,7 +326,7 @@ def ref_cells(f: dict[str, np.ndarray], cell: float) -> dict[str, np.ndarray]:
         members = table[start[k] : start[k + 1]]
         box[k] = (members[:, 2].min(), members[:, 2].max(), members[:, 3].max()) if members.size else (
             math.inf, -math.inf, 0.0)  # fmt: skip
-    meta = np.array([NORTH0, EAST0, cell, 1.0 / cell, gi.min(), gj.min(), n_ci, n_cj])
+    meta = np.array([NORTH0, EAST0, cell, 1.0 / cell, gi.min(), gj.min(), n_ci, n_cj, 1.0])
     return {"meta": meta, "start": start, "box": box, "table": table}
 
 
@@ -292,9 +345,13 @@ def test_cell_build_matches_reference(seed: int, n: int, min_cell: float) -> Non
         f["age"][0] = 10.0
         f.update(derived(f["age"]))
     assert (f["cut2"] == 0.0).any() or n == 1  # some filaments contribute nothing: left out
-    got = build(f, min_cell)
-    live = f["cut2"] > 0.0
-    r2 = R0_SQ + GAMMA * f["age"][live]
+    holes = f["north"].copy()
+    if n > 1:
+        f["age"][::7], holes[::7] = kernels.DEAD, 1e9  # holes are left out wherever they are
+        f.update(derived(f["age"]))
+        f["cut2"][::7] = 0.0
+    got = build({**f, "north": holes}, min_cell)
+    r2 = R0_SQ + GAMMA * f["age"][f["age"] >= 0.0]  # the cell side follows every live filament's age
     cell = got["meta"][2]
     want_cell = max(math.sqrt(cells.cut2_max(r2.min(), r2.max(), AMP, CUTOFF_LEVEL)) / cells.REACH, min_cell)
     assert cell == pytest.approx(want_cell, rel=1e-11)
@@ -313,7 +370,42 @@ def test_cell_build_refuses_too_small_buffers_and_handles_no_filaments() -> None
     with pytest.raises(ValueError, match="cell_box"):
         build(f, 0.5, max_cells=7)
     empty = build(random_filaments(np.random.default_rng(7), 0), 0.5)
-    assert tuple(empty["meta"][6:]) == (1.0, 1.0) and empty["start"][1] == 0
+    assert tuple(empty["meta"][6:]) == (1.0, 1.0, 1.0) and empty["start"][1] == 0
+
+
+@pytest.mark.parametrize("mode", [cells.SCAN, cells.FLAGGED])
+def test_a_window_gives_the_full_lists_numbers_where_it_covers_and_says_where_not(mode: int) -> None:
+    """A window's block (found by a scan, or from the update's flags) answers a query bit for bit as the full
+    cell list does, wherever it holds the query's neighbourhood, and returns UNCOVERED elsewhere."""
+    rng = np.random.default_rng(11)
+    f = random_filaments(rng, 3000)
+    window = (-40.0, 40.0, -8.0, 32.0)
+    inside = (f["north"] >= window[0]) & (f["north"] <= window[1]) & (f["east"] >= window[2]) & (f["east"] <= window[3])
+    flag = inside.astype(np.uint8)
+    full = build(f, 0.5)
+    part = build(f, 0.5, mode=mode, window=window, flag=flag)
+    assert part["meta"][cells.M_COMPLETE] == 0.0 and part["meta"][2] == full["meta"][2]
+    m = 6000
+    pn, pe, pz = rng.uniform(-40.0, 45.0, m), rng.uniform(-5.0, 35.0, m), rng.uniform(0.0, 5.0, m)
+    want = np.empty(m)
+    cells.query_points(pn, pe, pz, want, full["meta"], full["start"], full["box"], full["table"])
+    got = np.array(
+        [
+            cells.query_point(a, b, c, part["meta"], part["start"], part["box"], part["table"])
+            for a, b, c in zip(pn, pe, pz, strict=True)
+        ]
+    )
+    covered = got != cells.UNCOVERED
+    np.testing.assert_array_equal(got[covered], want[covered])
+    assert covered.sum() > m // 10 and (want[covered] > 0.0).sum() > 100  # the test is not vacuous
+    # covered: the neighbourhood's cells lie inside the window (one cell in from its edge when flagged)
+    cell, edge = part["meta"][2], 1 if mode == cells.FLAGGED else 0
+    gi, gj = np.floor((pn - NORTH0) / cell), np.floor((pe - EAST0) / cell)
+    lo_i, lo_j = np.ceil((window[0] - NORTH0) / cell) + edge, np.ceil((window[2] - EAST0) / cell) + edge
+    hi_i, hi_j = np.floor((window[1] - NORTH0) / cell) - edge, np.floor((window[3] - EAST0) / cell) - edge
+    r = cells.REACH
+    expect = (gi - r >= lo_i) & (gi + r < hi_i) & (gj - r >= lo_j) & (gj + r < hi_j)
+    assert np.mean(covered == expect) > 0.999  # up to rounding at the cells' edges
 
 
 @pytest.mark.parametrize("seed", range(2))
@@ -379,6 +471,30 @@ def test_flow_interpolation_matches_reference(seed: int) -> None:
             ref_e[k], rel=1e-13, abs=1e-16
         )
     assert np.ptp(g.v_north) > 0.0  # a field that varies, so the interpolation is exercised
+
+
+@pytest.mark.parametrize("n_sub", [1, 4])
+def test_meander_sub_steps_are_the_same_serial_and_parallel_and_one_by_one(n_sub: int) -> None:
+    """n sub-steps at once (they alternate with the scratch) = n calls of one; the threads change nothing."""
+    rng = np.random.default_rng(3)
+    u = np.ascontiguousarray(rng.normal(0.07, 0.02, (9, 12)))
+    v = np.ascontiguousarray(rng.normal(-0.03, 0.02, (9, 12)))
+    noise, rate, xi = rng.normal(0, 0.04, (2, 4)), rng.normal(0, 0.001, (2, 4)), rng.standard_normal(8 * n_sub)
+    args = (8.0, 6.0, 100.0, 80.0, 0.3, 2 * math.pi / 900, 0.01, 0.05, -0.05)
+    runs = []
+    for kernel in (kernels.advance_meander, kernels.advance_meander_parallel):
+        st = [a.copy() for a in (u, v, noise, rate)]
+        vmax = kernel(st[0], st[1], np.empty_like(u), np.empty_like(v), st[2], st[3], xi, 0.2, n_sub, *args)
+        runs.append((*st, vmax))
+    one = [a.copy() for a in (u, v, noise, rate)]
+    for k in range(n_sub):
+        vmax = kernels.advance_meander(
+            one[0], one[1], np.empty_like(u), np.empty_like(v), one[2], one[3], xi[8 * k : 8 * k + 8], 0.2, 1, *args
+        )
+    runs.append((*one, vmax))
+    for run in runs[1:]:
+        for a, b in zip(runs[0], run, strict=True):
+            np.testing.assert_array_equal(a, b)
 
 
 def test_bilinear_field_matches_reference() -> None:

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
+import numba
 import pyarrow.parquet as pq
 import pytest
 
@@ -407,6 +408,24 @@ def test_success_is_judged_in_the_chosen_frame(tmp_path, frame, correct) -> None
     assert row["error_nav_m"] == pytest.approx(math.hypot(13.0, 5.0))
     assert (row["frame_offset_north"], row["frame_offset_east"]) == (12.0, 5.0)
     assert (row["correct"], row["false_declaration"]) == (correct, not correct)
+
+
+def test_a_worker_flies_its_mission_on_one_thread(tmp_path, monkeypatch) -> None:
+    """Workers share the cores: inside run_mission the world's kernels may use one thread, and only there."""
+    from plumetrace.montecarlo import worker
+    from plumetrace.world.threads import thread_limit
+
+    seen = []
+
+    def fake_simulate(scenario, seed):
+        seen.append(thread_limit())
+        return _fake_result(5.0)
+
+    monkeypatch.setattr(worker, "simulate", fake_simulate)
+    e = load_experiment(write_experiment(tmp_path))
+    assert run_mission(make_task(e, e.missions()[0]))["status"] == "ok"
+    assert seen == [1]
+    assert thread_limit() == numba.config.NUMBA_NUM_THREADS
 
 
 def test_wilson_interval_and_mcnemar() -> None:

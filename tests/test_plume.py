@@ -228,15 +228,14 @@ def test_bad_parameters_are_refused_with_their_name() -> None:
 
 
 _THREADS_SCRIPT = """
-import hashlib, json, numba, numpy as np
+import hashlib, json, numpy as np
 from plumetrace.world.flow import MeanderingFlow
 from plumetrace.world.plume import FilamentPlume, spin_up
 out = {}
 for threads in (1, 2, 4):
-    numba.set_num_threads(threads)
     box = (-150.0, 150.0, -150.0, 150.0)
     flow = MeanderingFlow(box, 4, spinup_s=300.0)
-    plume = FilamentPlume(flow, (60.0, -60.0), box, 5, release_rate=20.0)
+    plume = FilamentPlume(flow, (60.0, -60.0), box, 5, release_rate=20.0, threads=threads)
     spin_up(plume, flow, 700.0, 1.0)
     f = plume.filaments()
     grid = plume.concentration_grid(np.linspace(-150, 150, 61), np.linspace(-150, 150, 61), 0.5)
@@ -248,11 +247,39 @@ print(json.dumps(out))
 
 
 def test_the_plume_is_the_same_on_any_number_of_threads() -> None:
-    """1, 2 and 4 numba threads (4 on any machine: NUMBA_NUM_THREADS is set for the subprocess) give the same
-    filaments and the same concentrations, bit for bit."""
+    """1 thread (the serial kernels), 2 and 4 (the parallel ones; 4 on any machine: NUMBA_NUM_THREADS is set for
+    the subprocess) give the same filaments and the same concentrations, bit for bit."""
     env = {**os.environ, "NUMBA_NUM_THREADS": "4"}
     run = subprocess.run([sys.executable, "-c", _THREADS_SCRIPT], env=env, capture_output=True, text=True, check=True)
     out = json.loads(run.stdout)
     assert set(out) == {"1", "2", "4"}
     assert out["1"][0] > 10_000  # enough filaments that every thread gets some
     assert out["1"] == out["2"] == out["4"]
+
+
+def test_point_queries_from_windows_equal_the_full_cell_lists(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A large plume answers point queries from a window around the vehicle (the filaments the step flagged,
+    or a scan after a jump): bit for bit what the cell list of every filament gives."""
+    from plumetrace.world import _cells
+    from plumetrace.world import plume as plume_module
+
+    monkeypatch.setattr(plume_module, "WINDOW_MIN_FILAMENTS", 0)
+    box = (-200.0, 200.0, -200.0, 200.0)
+    flow = MeanderingFlow(box, 8, spinup_s=300.0)
+    plume = FilamentPlume(flow, (60.0, -60.0), box, 9, release_rate=5.0, kz=0.01)
+    spin_up(plume, flow, 900.0, 1.0)
+    modes, got, points = [], [], []
+    for s in range(80):
+        for q in range(9):  # a vehicle crossing the plume at 1.5 m/s, 0.5 m off the bottom; a jump at s = 40
+            t = s + q / 9.0
+            north, east = (40.0 - 1.5 * t * 0.6, -40.0 + 1.5 * t * 0.8) if s < 40 else (-10.0, 30.0 + 0.3 * t)
+            got.append(plume.concentration_at(north, east, 0.5))
+            points.append((north, east))
+            if q == 0:
+                modes.append(plume._mode)
+        p = np.array(points[-9:])
+        np.testing.assert_array_equal(got[-9:], plume.concentration(p[:, 0], p[:, 1], np.full(9, 0.5)))
+        plume.step(1.0)
+        flow.step(1.0)
+    assert modes.count(_cells.FLAGGED) >= 70 and _cells.SCAN in modes  # the step's window, and a scan after a jump
+    assert np.count_nonzero(np.array(got) > 0.2) > 20  # the track crosses the plume

@@ -38,16 +38,26 @@ from __future__ import annotations
 import math
 from typing import NamedTuple, overload
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
 from plumetrace.validation import check_range
 from plumetrace.world import _cells, _kernels, _stream
 from plumetrace.world.flow import Flow
+from plumetrace.world.threads import thread_limit
 
 FArray = npt.NDArray[np.float64]
 
 _TWO_PI_15 = (2.0 * math.pi) ** 1.5
+PARALLEL_MIN_FILAMENTS = 8192
+"""Below this many filaments a step runs on one thread (starting the others costs more than they save)."""
+PARALLEL_MIN_POINTS = 2048
+"""Below this many points an array query runs on one thread."""
+WINDOW_MIN_FILAMENTS = 50_000
+"""From this many live filaments on, a point query sorts only the filaments of a window around it."""
+WATCH_MARGIN_M = 10.0
+"""A window reaches this far (m) beyond a query's neighbourhood: farther than a vehicle goes in a plume step."""
 
 
 class Filaments(NamedTuple):
@@ -104,6 +114,8 @@ class FilamentPlume:
         water_depth: reflecting surface above the bottom, m; ``None`` for none.
         capacity: initial filament capacity (grows by doubling).
         t0: initial time, s (default: the flow's).
+        threads: at most this many threads for the plume's kernels (0: as many as
+            :func:`~plumetrace.world.threads.thread_limit` allows); the results do not depend on it.
     """
 
     _north: FArray
@@ -113,6 +125,8 @@ class FilamentPlume:
     _id: npt.NDArray[np.int64]
     _table: FArray
     _cell_of: npt.NDArray[np.int64]
+    _cand: npt.NDArray[np.int64]
+    _flag: npt.NDArray[np.uint8]
     _xi: FArray
 
     def __init__(
@@ -135,6 +149,7 @@ class FilamentPlume:
         water_depth: float | None = None,
         capacity: int = 4096,
         t0: float | None = None,
+        threads: int = 0,
     ) -> None:
         self.flow = flow
         gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
@@ -161,6 +176,7 @@ class FilamentPlume:
             check_range("water_depth", water_depth, 0.0, 1e4, lo_open=True, unit="m")
             top = float(water_depth)
         check_range("source_altitude", source_altitude, 0.0, top, unit="m (between bottom and surface)")
+        check_range("threads", threads, 0, 1024, unit="threads (0: as many as allowed)")
 
         self.source = (src_n, src_e)
         self.source_altitude = float(source_altitude)
@@ -175,10 +191,12 @@ class FilamentPlume:
         self.floor = float(floor)
         self.cutoff_level = float(cutoff_level)
         self.water_depth = None if water_depth is None else float(water_depth)
+        self.threads = int(threads)
         self._top = top
         self.mass_per_filament = self.strength_g_per_min / 60.0 / self.release_rate
         """Dye per filament Q, g."""
         self._amplitude = self.sensor_scale * self.mass_per_filament / _TWO_PI_15
+        self._age_max = _kernels.age_at_floor(self.r0**2, self.gamma, self._amplitude, self.floor)
 
         self.t = float(flow.t if t0 is None else t0)
         self.released_total = 0
@@ -186,19 +204,31 @@ class FilamentPlume:
         self.steps = 0
         """Steps taken since construction (the next step's counter in the random stream)."""
         self._n = 0
+        """Slots in use: the live filaments and the holes of dead ones (age ``_kernels.DEAD``)."""
+        self._holes = 0
+        self._age_range = (math.inf, -math.inf)
+        """The live filaments' lowest and highest age after the last step, s."""
+        self._params = np.zeros(_kernels.N_PARAMS)
         self._capacity = 0
         self._allocate(max(16, int(capacity)))
-        # cell list over the filaments' bounding box (inside the domain): side at least max(extent) / 256, so
-        # at most 257^2 cells
+        # cell list over the filaments' bounding box (inside the domain): side at least max(extent) / 512, so
+        # at most 513^2 cells
         extent = max(north_max - north_min, east_max - east_min)
-        self._min_cell = extent / 256.0
+        self._min_cell = extent / 512.0
         max_cells = (math.ceil((north_max - north_min) / self._min_cell) + 1) * (
             math.ceil((east_max - east_min) / self._min_cell) + 1
         )
         self._cell_start = np.zeros(max_cells + 1, dtype=np.int64)
         self._cell_box = np.zeros((max_cells, 3))
-        self._meta = np.zeros(8)  # set by _cells.build_cells
+        self._meta = np.zeros(_cells.N_META)  # set by _cells.build_cells
         self._dirty = True
+        """The cell list is stale (a step since its build)."""
+        self._mode = _cells.ALL
+        """How the cell list was built: every filament (ALL) or a window's (SCAN, FLAGGED)."""
+        self._watch: tuple[float, float, float, float] | None = None
+        """The window the next step flags filaments in (around the last point query), m."""
+        self._flagged: tuple[float, float, float, float] | None = None
+        """The window the last step flagged filaments in, m."""
 
     # -- storage ---------------------------------------------------------------------------------------------
 
@@ -206,33 +236,45 @@ class FilamentPlume:
         """(Re)allocate the filament buffers for ``capacity`` filaments, keeping the live ones."""
         n = self._n
         for name, dtype in (("_north", np.float64), ("_east", np.float64), ("_z", np.float64),
-                            ("_age", np.float64), ("_id", np.int64)):  # fmt: skip
+                            ("_age", np.float64), ("_id", np.int64), ("_flag", np.uint8)):  # fmt: skip
             new = np.empty(capacity, dtype=dtype)
             if n:
                 new[:n] = getattr(self, name)[:n]
             setattr(self, name, new)
         self._table = np.empty((capacity, 6))
         self._cell_of = np.empty(capacity, dtype=np.int64)
+        self._cand = np.empty(capacity, dtype=np.int64)
         self._capacity = capacity
 
     @property
     def n_filaments(self) -> int:
         """Live filaments."""
-        return self._n
+        return self._n - self._holes
 
     def filaments(self) -> Filaments:
-        """Copies of the live filaments' state (for replay and figures)."""
-        n = self._n
-        age = self._age[:n].copy()
+        """Copies of the live filaments' state, in the order of their release (for replay and figures)."""
+        live = self._age[: self._n] >= 0.0
+        age = self._age[: self._n][live]
         r2 = self.r0**2 + self.gamma * age
         return Filaments(
-            self._north[:n].copy(),
-            self._east[:n].copy(),
-            self._z[:n].copy(),
+            self._north[: self._n][live],
+            self._east[: self._n][live],
+            self._z[: self._n][live],
             age,
             np.sqrt(r2),
             self._amplitude / (r2 * np.sqrt(r2)),
         )
+
+    def _threads_for(self, work: int, parallel_min: int) -> int:
+        """Threads for a kernel over ``work`` items: 1 below ``parallel_min``, else as many as allowed."""
+        if work < parallel_min:
+            return 1
+        limit = thread_limit()
+        return min(limit, self.threads) if self.threads else limit
+
+    def _compact(self) -> None:
+        self._n = _kernels.compact_filaments(self._n, self._north, self._east, self._z, self._age, self._id)
+        self._holes = 0
 
     # -- dynamics --------------------------------------------------------------------------------------------
 
@@ -243,6 +285,8 @@ class FilamentPlume:
                 return
             raise ValueError(f"dt must be positive, got {dt}")
         k = _stream.poisson(_stream.mix(self._release_key, self.steps), self.release_rate * dt)
+        if self._n + k > self._capacity and self._holes:
+            self._compact()
         n = self._n + k
         if n > self._capacity:
             cap = self._capacity
@@ -257,33 +301,73 @@ class FilamentPlume:
             self._age[lo:n] = 0.0
             self._id[lo:n] = np.arange(self.released_total, self.released_total + k)
             self.released_total += k
+        self._n = n
         g = self.flow.grid()
-        north_min, north_max, east_min, east_max = self.domain
-        self._n = _kernels.update_filaments(
-            n, self._north, self._east, self._z, self._age, self._id, _stream.mix(self._motion_key, self.steps),
-            float(dt), self.sigma_h, self.kz, self.r0**2, self.gamma, self._amplitude, self.floor, self._top,
-            north_min, north_max, east_min, east_max,
-            float(g.north0), float(g.east0), float(g.d_north), float(g.d_east), g.v_north, g.v_east,
+        uniform = g.v_north.shape == (2, 2) and np.ptp(g.v_north) == 0.0 and np.ptp(g.v_east) == 0.0
+        self._flagged = self._watch if self.n_filaments + k >= WINDOW_MIN_FILAMENTS else None
+        self._params[:] = (
+            dt, self.sigma_h, self.kz, self._age_max, self._top, *self.domain,
+            g.north0, g.east0, 1.0 / g.d_north, 1.0 / g.d_east, float(uniform),
+            float(self._flagged is not None), *(self._flagged or (0.0, 0.0, 0.0, 0.0)),
         )  # fmt: skip
+        threads = self._threads_for(n - self._holes, PARALLEL_MIN_FILAMENTS)
+        update = _kernels.update_filaments
+        if threads > 1:
+            numba.set_num_threads(threads)
+            update = _kernels.update_filaments_parallel
+        dead, lo, hi = update(
+            n, self._north, self._east, self._z, self._age, self._id, self._flag,
+            _stream.mix(self._motion_key, self.steps), self._params, g.v_north, g.v_east,
+        )  # fmt: skip
+        self._holes += int(dead)
+        self._age_range = (lo, hi)
+        if self._holes > n // 4:
+            self._compact()
         self.steps += 1
         self.t += dt
         self._dirty = True
 
     # -- concentration ---------------------------------------------------------------------------------------
 
-    def _build_cells(self) -> None:
+    def _build_cells(self, mode: int = _cells.ALL, window: tuple[float, float, float, float] | None = None) -> None:
         _cells.build_cells(
-            self._n, self._north, self._east, self._z, self._age, self.r0**2, self.gamma, self._amplitude,
+            self._n, self._north, self._east, self._z, self._age, self._flag, mode,
+            np.array(window or (0.0, 0.0, 0.0, 0.0)), *self._age_range, self.r0**2, self.gamma, self._amplitude,
             self.cutoff_level, self.domain[0], self.domain[2], self._min_cell,
-            self._meta, self._cell_start, self._cell_of, self._cell_box, self._table,
+            self._meta, self._cell_start, self._cand, self._cell_of, self._cell_box, self._table,
         )  # fmt: skip
+        self._mode = mode
         self._dirty = False
 
+    def _window_around(self, north: float, east: float) -> tuple[float, float, float, float]:
+        """A window (m) holding the neighbourhood of the point and WATCH_MARGIN_M more on every side."""
+        cell = _cells.cell_side(
+            *self._age_range, self.r0**2, self.gamma, self._amplitude, self.cutoff_level, self._min_cell
+        )
+        h = (_cells.REACH + 2) * cell + WATCH_MARGIN_M
+        return (north - h, north + h, east - h, east + h)
+
     def concentration_at(self, north: float, east: float, z: float) -> float:
-        """Concentration (sensor units) at one point (north, east) m, altitude z m: the fast scalar path."""
-        if self._dirty:
-            self._build_cells()
-        return _cells.query_point(north, east, z, self._meta, self._cell_start, self._cell_box, self._table)
+        """Concentration (sensor units) at one point (north, east) m, altitude z m: the fast scalar path.
+
+        A large plume (WINDOW_MIN_FILAMENTS) sorts only the filaments of a window around the point: those the
+        step flagged in the window of the last query's point, or, if the point is not inside it, those a scan
+        finds in a window around the point. Every way gives the same number.
+        """
+        if self.n_filaments < WINDOW_MIN_FILAMENTS:
+            if self._dirty or self._mode != _cells.ALL:
+                self._build_cells()
+            return _cells.query_point(north, east, z, self._meta, self._cell_start, self._cell_box, self._table)
+        if self._dirty and self._flagged is not None:
+            self._build_cells(_cells.FLAGGED, self._flagged)
+        c = _cells.UNCOVERED
+        if not self._dirty:
+            c = _cells.query_point(north, east, z, self._meta, self._cell_start, self._cell_box, self._table)
+        if c == _cells.UNCOVERED:
+            self._build_cells(_cells.SCAN, self._window_around(north, east))
+            c = _cells.query_point(north, east, z, self._meta, self._cell_start, self._cell_box, self._table)
+        self._watch = self._window_around(north, east)
+        return c
 
     @overload
     def concentration(self, north: float, east: float, z: float) -> float: ...
@@ -300,9 +384,14 @@ class FilamentPlume:
         shape = n.shape
         flat = [np.ascontiguousarray(a.ravel()) for a in (n, e, zz)]
         res = np.empty(flat[0].size)
-        if self._dirty:
+        if self._dirty or self._mode != _cells.ALL:
             self._build_cells()
-        _cells.query_points(flat[0], flat[1], flat[2], res, self._meta, self._cell_start, self._cell_box, self._table)
+        query = _cells.query_points
+        threads = self._threads_for(res.size, PARALLEL_MIN_POINTS)
+        if threads > 1:
+            numba.set_num_threads(threads)
+            query = _cells.query_points_parallel
+        query(flat[0], flat[1], flat[2], res, self._meta, self._cell_start, self._cell_box, self._table)
         return res.reshape(shape)
 
     def concentration_grid(self, north: npt.ArrayLike, east: npt.ArrayLike, z: float) -> FArray:
