@@ -10,8 +10,9 @@ copies of the same state before every timed call, the median of ``--repeats`` ca
 - floor, normals: three standard normals a filament, the cheaper of NumPy's own algorithm drawn in compiled
   code from a Generator (the issue's reference) and the plume's counter-based stream (what the engine uses);
 - floor = memory + normals: what one update cannot avoid, one core;
-- engine: ``_kernels.update_filaments`` (interpolation, normals, reflection, growth, removal) on one core,
-  and its cost / floor against the target of 2;
+- engine: ``_kernels.update_filaments`` (flow, normals, reflection, ageing, removal) on one core, in the
+  uniform flow (which it does not interpolate) and on the default meandering flow's grid (51 x 51 nodes,
+  interpolated bilinearly), and its cost / floor against the target of 2;
 - threads: ``update_filaments_parallel`` on 2 threads against the serial kernel, and a whole
   ``FilamentPlume.step`` with ``threads=2`` against ``threads=1``; speed-up against the target of 1.7.
 
@@ -35,7 +36,7 @@ from numba import njit
 
 from bench_plume import machine_description
 from plumetrace.world import _kernels, _stream
-from plumetrace.world.flow import UniformFlow
+from plumetrace.world.flow import MeanderingFlow, UniformFlow
 from plumetrace.world.plume import FilamentPlume, spin_up
 
 BYTES_PER_UPDATE = 72
@@ -83,7 +84,7 @@ def state(n: int) -> tuple[np.ndarray, ...]:
     )
 
 
-def update_params(flow: UniformFlow) -> np.ndarray:
+def update_params(flow: UniformFlow | MeanderingFlow) -> np.ndarray:
     g = flow.grid()
     p = np.zeros(_kernels.N_PARAMS)
     p[[_kernels.P_DT, _kernels.P_SIGMA_H, _kernels.P_KZ, _kernels.P_AGE_MAX, _kernels.P_TOP]] = (
@@ -109,7 +110,11 @@ def kernel_figures(n: int, repeats: int) -> dict[str, float]:
     work = [a.copy() for a in base]
     flow = UniformFlow(0.1, 0.0)
     p = update_params(flow)
+    p[_kernels.P_UNIFORM] = 1.0
     g = flow.grid()
+    meander = MeanderingFlow((-200.0, 200.0, -200.0, 200.0), 3)
+    gm = meander.grid()
+    pm = update_params(meander)
     flag = np.zeros(n, dtype=np.uint8)
     rng = np.random.default_rng(1)
 
@@ -129,6 +134,10 @@ def kernel_figures(n: int, repeats: int) -> dict[str, float]:
         "generator normals": (lambda: generator_normals(n, rng), None),
         "stream normals": (lambda: stream_normals(n, np.uint64(12345)), None),
         "engine": (update(_kernels.update_filaments), fresh),
+        "engine, meandering flow": (
+            lambda: _kernels.update_filaments(n, *work, flag, 12345, pm, gm.v_north, gm.v_east),
+            fresh,
+        ),
         "engine, 2 threads": (parallel, fresh),
     }
     times: dict[str, list[float]] = {k: [] for k in kinds}
@@ -184,8 +193,13 @@ def main() -> None:
             f"counter-based {t['stream normals']:.1f}) = {floor:.1f} ns per update"
         )
         print(
-            f"  engine, 1 thread: {t['engine']:.1f} ns per update = {ratio:.2f}x the floor "
+            f"  engine, 1 thread, uniform flow: {t['engine']:.1f} ns per update = {ratio:.2f}x the floor "
             f"(target <= {TARGET_FLOOR_RATIO:g}x: ratio to target {ratio / TARGET_FLOOR_RATIO:.2f})"
+        )
+        ratio_m = t["engine, meandering flow"] / floor
+        print(
+            f"  engine, 1 thread, meandering flow's grid: {t['engine, meandering flow']:.1f} ns per update = "
+            f"{ratio_m:.2f}x the floor (ratio to target {ratio_m / TARGET_FLOOR_RATIO:.2f})"
         )
         print(
             f"  2 threads: update kernel {t['engine, 2 threads']:.1f} ns = {speedup:.2f}x speed-up; whole step "

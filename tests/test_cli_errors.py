@@ -293,7 +293,7 @@ def test_unknown_names_list_the_bundled_ones_with_a_suggestion(capsys) -> None:
     assert "not a bundled mission (bundled: MSN007r2-MSN009, MSN010); did you mean MSN010?" in err
     with pytest.raises(ConfigError, match="did you mean MSN008r1"):
         load_scenario("MSN08r1")
-    with pytest.raises(ConfigError, match=r"bundled: MSN007r2, MSN008r1.*MSN010r3\)$"):
+    with pytest.raises(ConfigError, match=r"bundled: KM3, MSN007r2, MSN008r1.*MSN010r3\)$"):
         load_scenario("nothing-like-it")
 
 

@@ -130,11 +130,13 @@ def test_filament_update_matches_reference(seed: int, parallel: bool, uniform: b
     np.testing.assert_array_equal(ids, s0[4])
     assert np.all(z[keep] >= 0.0) and np.all(z[keep] <= top)
     # closing the holes keeps the survivors in order
-    live = kernels.compact_filaments(n, north, east, z, age, ids)
+    flag_before = flag.copy()
+    live = kernels.compact_filaments(n, north, east, z, age, ids, flag)
     assert live == keep.sum()
     np.testing.assert_array_equal(ids[:live], s0[4][keep])
     np.testing.assert_allclose(north[:live], rn[keep], rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(age[:live], ra[keep])
+    np.testing.assert_array_equal(flag[:live], flag_before[keep])  # the flags move with their filaments
 
 
 R0_SQ, GAMMA, AMP = 0.0025, 1e-3, 5e-5  # m^2, m^2/s, sensor units m^3: peaks from about 1 down below 1e-7

@@ -264,6 +264,7 @@ def test_point_queries_from_windows_equal_the_full_cell_lists(monkeypatch: pytes
     from plumetrace.world import plume as plume_module
 
     monkeypatch.setattr(plume_module, "WINDOW_MIN_FILAMENTS", 0)
+    monkeypatch.setattr(plume_module, "COMPACT_FRACTION", 0.0)  # the slots close up after every step
     box = (-200.0, 200.0, -200.0, 200.0)
     flow = MeanderingFlow(box, 8, spinup_s=300.0)
     plume = FilamentPlume(flow, (60.0, -60.0), box, 9, release_rate=5.0, kz=0.01)

@@ -324,8 +324,10 @@ def _update_filaments(
 update_filaments, update_filaments_parallel = serial_and_parallel(_UPDATE_SIG, _update_filaments)
 
 
-@njit(int64(int64, _A, _A, _A, _A, _I), cache=True)
-def compact_filaments(n: int, north: FArray, east: FArray, z: FArray, age: FArray, ids: IArray) -> int:
+@njit(int64(int64, _A, _A, _A, _A, _I, uint8[::1]), cache=True)
+def compact_filaments(
+    n: int, north: FArray, east: FArray, z: FArray, age: FArray, ids: IArray, flag: npt.NDArray[np.uint8]
+) -> int:
     """Remove the holes (age DEAD) from slots [0, n) in place, keeping the live filaments' order; return their count."""
     w = 0
     for k in range(n):
@@ -335,5 +337,6 @@ def compact_filaments(n: int, north: FArray, east: FArray, z: FArray, age: FArra
             z[w] = z[k]
             age[w] = age[k]
             ids[w] = ids[k]
+            flag[w] = flag[k]
             w += 1
     return w

@@ -54,6 +54,8 @@ PARALLEL_MIN_FILAMENTS = 8192
 """Below this many filaments a step runs on one thread (starting the others costs more than they save)."""
 PARALLEL_MIN_POINTS = 2048
 """Below this many points an array query runs on one thread."""
+COMPACT_FRACTION = 0.25
+"""The live filaments close up when more than this fraction of the slots are holes (it changes no result)."""
 WINDOW_MIN_FILAMENTS = 50_000
 """From this many live filaments on, a point query sorts only the filaments of a window around it."""
 WATCH_MARGIN_M = 10.0
@@ -273,7 +275,7 @@ class FilamentPlume:
         return min(limit, self.threads) if self.threads else limit
 
     def _compact(self) -> None:
-        self._n = _kernels.compact_filaments(self._n, self._north, self._east, self._z, self._age, self._id)
+        self._n = _kernels.compact_filaments(self._n, self._north, self._east, self._z, self._age, self._id, self._flag)
         self._holes = 0
 
     # -- dynamics --------------------------------------------------------------------------------------------
@@ -321,7 +323,7 @@ class FilamentPlume:
         )  # fmt: skip
         self._holes += int(dead)
         self._age_range = (lo, hi)
-        if self._holes > n // 4:
+        if self._holes > COMPACT_FRACTION * n:
             self._compact()
         self.steps += 1
         self.t += dt
