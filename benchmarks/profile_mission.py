@@ -4,8 +4,8 @@ Run:  python benchmarks/profile_mission.py [--scenario MSN008r1] [--seed 0] [--r
 
 After a warm-up mission (numba kernels loaded), prints:
 
-1. the mission's wall time, median of ``--repeats`` plain runs of :func:`plumetrace.sim.simulate` (world build and
-   spin-up included), and its real-time factor;
+1. the mission's wall and CPU time, medians of ``--repeats`` plain runs of :func:`plumetrace.sim.simulate` (world
+   build and spin-up included), and its real-time factor;
 2. one run with a timer on each part, each part's own time (the time of the parts it calls taken out), calls and
    time per call: the world's build and spin-up, the plume and flow steps (in the spin-up and in the mission),
    the plume's point query, the frontseat's ``sense`` and ``act`` (vehicle, navigation, sensors, messages, Mission
@@ -99,17 +99,20 @@ def main() -> None:
     scenario = load_scenario(args.scenario)
     print(machine_description())
     sim.simulate(scenario.replace(duration_s=10.0), args.seed)  # warm-up: kernels loaded from the cache
-    walls = []
+    walls, cpus = [], []
     for _ in range(args.repeats):
+        c0 = time.process_time()
         result = sim.simulate(scenario, args.seed)
+        cpus.append(time.process_time() - c0)
         walls.append(result.wall_s)
-    wall = statistics.median(walls)
+    wall, cpu = statistics.median(walls), statistics.median(cpus)
     ticks = len(result.columns["t"])
     print(
         f"scenario {scenario.name}, seed {args.seed}: {result.sim_s:.0f} s simulated after a {scenario.spinup_s:g} s "
         f"spin-up, {ticks} ticks, ended {result.status}; wall {wall:.2f} s (median of {args.repeats}: "
         + ", ".join(f"{w:.2f}" for w in walls)
-        + f"), {result.sim_s / wall:.0f}x real time, {1e6 * wall / ticks:.0f} us per tick all included"
+        + f"), {result.sim_s / wall:.0f}x real time, {1e6 * wall / ticks:.0f} us per tick all included; "
+        f"CPU {cpu:.2f} s (a loaded machine stretches the wall time, the CPU time much less)"
     )
 
     timer, timed_wall = timed_run(scenario, args.seed)

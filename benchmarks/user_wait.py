@@ -55,20 +55,20 @@ def _timed(totals: dict[str, float], part: str, fn: Callable[..., Any]) -> Calla
 
 
 def worker(scenario: str, out: str) -> None:
-    """Run the command in this process with timers on its parts; print them as JSON on stdout."""
-    t0 = time.perf_counter()
+    """Run the command in this process with timers on its parts; print them (wall and CPU s) as JSON on stdout."""
+    t0, c0 = time.perf_counter(), time.process_time()
     import plumetrace.cli as cli
     import plumetrace.registry
     import plumetrace.scenario
     import plumetrace.sim
     import plumetrace.summary
 
-    totals = {"import": time.perf_counter() - t0}
+    totals = {"import": time.perf_counter() - t0, "import CPU": time.process_time() - c0}
     sim, summary = plumetrace.sim, plumetrace.summary
     sim.simulate = _timed(totals, "mission", sim.simulate)
     summary.trajectory_figure = _timed(totals, "figure", summary.trajectory_figure)
     summary.write_run = _timed(totals, "write_run", summary.write_run)
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     sys.argv = ["plumetrace", "simulate", "--scenario", scenario, "--out", out, "--force"]
     program = getattr(cli, "run", None) or (lambda: sys.exit(cli.main()))  # a tree from before cli.run
     with open(os.devnull, "w") as null:
@@ -79,10 +79,11 @@ def worker(scenario: str, out: str) -> None:
             code = done.code
         finally:
             sys.stdout = stdout
-    command = time.perf_counter() - t1
-    totals["write"] = totals.pop("write_run") - totals["figure"]
-    totals["setup"] = command - totals["mission"] - totals["figure"] - totals["write"]
-    totals["in_process"] = time.perf_counter() - t0
+    command = {"": time.perf_counter() - t1, " CPU": time.process_time() - c1}
+    for unit, spent in command.items():
+        totals[f"write{unit}"] = totals.pop(f"write_run{unit}") - totals[f"figure{unit}"]
+        totals[f"setup{unit}"] = spent - totals[f"mission{unit}"] - totals[f"figure{unit}"] - totals[f"write{unit}"]
+    totals["in_process"], totals["in_process CPU"] = time.perf_counter() - t0, time.process_time() - c0
     from plumetrace.world import _kernels
 
     kernels = [k for k in vars(_kernels).values() if hasattr(k, "stats") and hasattr(k.stats, "cache_misses")]
@@ -132,8 +133,8 @@ def run_breakdown(scenario: str, out: Path, src: str | None) -> dict[str, float]
     )
     wall, cpu = time.perf_counter() - t0, _child_cpu() - cpu0
     parts: dict[str, float] = json.loads(done.stdout.strip().splitlines()[-1])
-    parts["start-up"] = wall - parts["in_process"]
-    parts["total"] = wall
+    parts["start-up"], parts["start-up CPU"] = wall - parts["in_process"], cpu - parts["in_process CPU"]
+    parts["total"], parts["total CPU"] = wall, cpu
     parts["CPU ratio"] = parts["mission CPU"] / cpu
     return parts
 
@@ -150,13 +151,14 @@ def report(label: str, commands: list[dict[str, float]], breakdowns: list[dict[s
         f"{mission:.2f} s ({sim_s / mission:.0f}x real time); command speed / mission speed {ratio:.2f}, "
         f"{ratio / TARGET:.2f} of the target {TARGET}"
     )
-    total = statistics.median(b["total"] for b in breakdowns)
+    for unit in ("", " CPU"):
+        total = statistics.median(b[f"total{unit}"] for b in breakdowns)
+        print(
+            f"  median breakdown{unit or ', wall'} (of {total:.2f} s): "
+            + ", ".join(f"{p} {statistics.median(b[p + unit] for b in breakdowns):.2f} s" for p in PARTS)
+        )
     cpu_ratio = statistics.median(b["CPU ratio"] for b in breakdowns)
-    print(
-        f"  median breakdown (of {total:.2f} s): "
-        + ", ".join(f"{p} {statistics.median(b[p] for b in breakdowns):.2f} s" for p in PARTS)
-        + f"; in CPU time, mission / command {cpu_ratio:.2f} ({cpu_ratio / TARGET:.2f} of the target)"
-    )
+    print(f"  in CPU time, mission / command {cpu_ratio:.2f}, {cpu_ratio / TARGET:.2f} of the target {TARGET}")
     return ratio
 
 
