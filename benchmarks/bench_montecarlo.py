@@ -1,7 +1,7 @@
 """Benchmark of the Monte Carlo engine: missions per minute for the default scenario.
 
-Run:  python benchmarks/bench_montecarlo.py [--seeds 16] [--workers 1 2] [--baseline 12.3]
-      python benchmarks/bench_montecarlo.py --workers 1 --against /tmp/base/src [--repeats 3]
+Run:  python benchmarks/bench_montecarlo.py [--seeds 16] [--workers 1 2] [--baseline 12.3] [--cpu]
+      python benchmarks/bench_montecarlo.py --workers 1 --against /tmp/base/src [--repeats 3] [--cpu]
 
 For each worker count, runs an experiment of ``--seeds`` missions of the default scenario (MSN008r1, as
 shipped: 2400 s at most, ending earlier at the rendezvous; no randomisation) through ``run_experiment`` on local
@@ -14,7 +14,8 @@ measured on this machine) and the ratio to issue 14's target of twice the baseli
 ``--against SRC``: a plumetrace source tree (``src`` of another checkout, e.g. ``git archive <commit> | tar -x
 -C /tmp/base`` gives ``/tmp/base/src``) run the same way in the same invocation: each of ``--repeats`` rounds runs
 this tree's and that tree's experiment in fresh processes, one after the other, and the ratio of the medians is
-printed, so that a loaded machine slows both alike.
+printed, so that a loaded machine slows both alike. ``--cpu``: also the same missions run one after the other in
+one process, timed in CPU seconds (missions per CPU minute of one worker: the figure a loaded machine moves least).
 """
 
 from __future__ import annotations
@@ -63,22 +64,47 @@ def measure(workers: int, seeds: int) -> dict[str, Any]:
     }
 
 
+def measure_cpu(seeds: int) -> dict[str, Any]:
+    """The same missions run one after the other in this process, as a worker runs them (``run_mission``), with the
+    CPU time of each: missions per CPU minute of one worker, which a loaded machine changes much less than the
+    wall-clock rates."""
+    from plumetrace.montecarlo.experiment import experiment_from_dict
+    from plumetrace.montecarlo.run import make_task
+    from plumetrace.montecarlo.worker import run_mission
+
+    experiment = experiment_from_dict({"experiment": {"name": "bench", "seeds": seeds}})
+    cpus = []
+    for key in experiment.run_order():
+        task = make_task(experiment, key)
+        c0 = time.process_time()
+        run_mission(task)
+        cpus.append(time.process_time() - c0)
+    per_mission = statistics.median(cpus)
+    return {"cpu_per_mission": per_mission, "per_cpu_min": 60.0 / per_mission}
+
+
 def describe(m: dict[str, Any]) -> str:
     w = m["workers"]
+    cpu = (
+        f"; in one process {m['cpu_per_mission']:.2f} s CPU a mission = {m['per_cpu_min']:.1f} missions per CPU minute"
+        if "per_cpu_min" in m
+        else ""
+    )
     return (
         f"{w} worker{'s' if w > 1 else ''}: {m['missions']} missions in {m['wall']:5.1f} s = {m['per_min']:5.1f} "
         f"missions/min ({m['per_min'] / w:.1f} per worker); one mission {m['per_mission']:.2f} s wall for "
         f"{m['sim']:.0f} s simulated (median); workers alone {m['alone_per_worker']:5.1f} missions/min per worker; "
-        f"{m['declared']} declared, {m['errors']} errors"
+        f"{m['declared']} declared, {m['errors']} errors{cpu}"
     )
 
 
-def in_subprocess(workers: int, seeds: int, src: str | None) -> dict[str, Any]:
-    """:func:`measure` in a fresh process, with ``src`` (a plumetrace source tree) first on the path if given."""
+def in_subprocess(workers: int, seeds: int, src: str | None, cpu: bool) -> dict[str, Any]:
+    """:func:`measure` (and with ``cpu`` :func:`measure_cpu`) in a fresh process, with ``src`` (a plumetrace source
+    tree) first on the path if given."""
     env = dict(os.environ)
     if src is not None:
         env["PYTHONPATH"] = os.pathsep.join([src, *filter(None, [env.get("PYTHONPATH")])])
-    cmd = [sys.executable, __file__, "--json", "--workers", str(workers), "--seeds", str(seeds)]
+    cmd = [sys.executable, __file__, "--json", "--workers", str(workers), "--seeds", str(seeds), *(["--cpu"] * cpu)]
     done = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
     result: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
     return result
@@ -100,10 +126,11 @@ def main() -> None:
     )
     parser.add_argument("--against", metavar="SRC", help="another plumetrace source tree to time in the same run")
     parser.add_argument("--repeats", type=int, default=3, help="rounds with --against (default 3)")
+    parser.add_argument("--cpu", action="store_true", help="also time the missions in one process, in CPU time")
     parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.json:
-        print(json.dumps(measure(args.workers[0], args.seeds)))
+        print(json.dumps({**measure(args.workers[0], args.seeds), **(measure_cpu(args.seeds) if args.cpu else {})}))
         return
     from bench_plume import machine_description
 
@@ -111,7 +138,7 @@ def main() -> None:
     print(f"scenario MSN008r1, {args.seeds} missions per run")
     if args.against is None:
         for workers in args.workers:
-            m = measure(workers, args.seeds)
+            m = {**measure(workers, args.seeds), **(measure_cpu(args.seeds) if args.cpu else {})}
             print("  " + describe(m))
             ratio = m["alone_per_worker"] / args.baseline
             print(
@@ -123,11 +150,12 @@ def main() -> None:
     for workers in args.workers:
         ours, theirs = [], []
         for k in range(args.repeats):
-            ours.append(in_subprocess(workers, args.seeds, here))
-            theirs.append(in_subprocess(workers, args.seeds, args.against))
+            ours.append(in_subprocess(workers, args.seeds, here, args.cpu))
+            theirs.append(in_subprocess(workers, args.seeds, args.against, args.cpu))
             print(f"  round {k}, this tree:  " + describe(ours[-1]))
             print(f"  round {k}, {args.against}: " + describe(theirs[-1]))
-        for key, what in (("alone_per_worker", "workers alone per worker"), ("per_min", "whole run")):
+        keys = [("alone_per_worker", "workers alone per worker"), ("per_min", "whole run")]
+        for key, what in keys + ([("per_cpu_min", "per CPU minute, one process")] if args.cpu else []):
             a = statistics.median(m[key] for m in ours)
             b = statistics.median(m[key] for m in theirs)
             print(
