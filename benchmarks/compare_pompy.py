@@ -113,8 +113,9 @@ def configuration(dt: float, duration: float, seed: int) -> dict[str, Any]:
         "n_queries": 10_800,
         "grid_shape": [200, 80],
         "wind_nodes": [31, 13],  # pompy WindModel nodes along x (north) and y (east): 10 m spacing
-        # plumetrace's default 2 g/min source: Q = 2/60/10 g per filament, 12 sensor units per g/m^3
-        "puff_content": 12.0 * 2.0 / 60.0 / 10.0,
+        # plumetrace's default 2 g/min source: Q = 2/60/10 g per filament, its default 1000 ppb per g/m^3
+        "sensor_scale": 1000.0,
+        "puff_content": 1000.0 * 2.0 / 60.0 / 10.0,
     }
 
 
@@ -226,6 +227,7 @@ def plumetrace_plume(cfg: dict[str, Any], domain: list[float]) -> tuple[Any, Any
         sigma_h=cfg["sigma_h"],
         kz=0.0,
         floor=0.0,
+        sensor_scale=cfg["sensor_scale"],
         threads=1,  # one core, as pompy
     )
     return plume, flow

@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import float64, int64, njit, prange, uint8, void
 
-from plumetrace.world._kernels import serial_and_parallel
+from plumetrace.world._kernels import age_at_floor, serial_and_parallel
 
 FArray = npt.NDArray[np.float64]
 IArray = npt.NDArray[np.int64]
@@ -107,10 +107,11 @@ def build_cells(
     """Counting sort of filaments in slots [0, n) into the cells (see above); fills ``meta``.
 
     A filament of age a (s) has R^2 = r0_sq + gamma * a (m^2, m^2/s) and peak amplitude / R^3 (sensor units);
-    holes (negative age) and filaments whose peak is not above ``cutoff_level`` contribute nothing anywhere and
-    are left out. The cell side is the largest cut-off distance (:func:`cut2_max`) over the live filaments'
-    ages [age_lo, age_hi] (s) / REACH, at least ``min_cell`` (m): it depends on the plume, not on the filaments
-    sorted. ``mode``:
+    holes (negative age) and filaments past the age at which the peak falls to ``cutoff_level`` contribute
+    nothing anywhere and are left out. Filaments of the same age (released in the same step) follow each other
+    in the slots: their values are computed once. The cell side is the largest cut-off distance
+    (:func:`cut2_max`) over the live filaments' ages [age_lo, age_hi] (s) / REACH, at least ``min_cell`` (m): it
+    depends on the plume, not on the filaments sorted. ``mode``:
 
     - ALL: every filament; the block covers them all and answers a query anywhere (complete).
     - SCAN: the filaments in the cells that lie wholly inside ``window`` = [north_lo, north_hi, east_lo,
@@ -133,16 +134,14 @@ def build_cells(
         j0 = math.ceil((window[2] - east0) * inv_cell) + edge
         n_ci = max(math.floor((window[1] - north0) * inv_cell) - edge - i0, 0)
         n_cj = max(math.floor((window[3] - east0) * inv_cell) - edge - j0, 0)
+    age_cut = age_at_floor(r0_sq, gamma, amplitude, cutoff_level)
     lo_n, hi_n, lo_e, hi_e = math.inf, -math.inf, math.inf, -math.inf
     m = 0
     for k in range(n):
         if mode == FLAGGED and flag[k] == 0:
             continue
         a = age[k]
-        if a < 0.0:
-            continue
-        r2 = r0_sq + gamma * a
-        if not amplitude / (r2 * math.sqrt(r2)) > cutoff_level:
+        if a < 0.0 or a >= age_cut:
             continue
         pn = north[k]
         pe = east[k]
@@ -177,18 +176,23 @@ def build_cells(
         cell_start[c + 1] += 1
     for c in range(n_cells):
         cell_start[c + 1] += cell_start[c]
+    last_age, cut2, inv_2r2, pk = math.nan, 0.0, 0.0, 0.0
     for q in range(m):  # cell_start[c] runs from the start to the end of cell c
         k = cand[q]
         c = cell_of[q]
         row = cell_start[c]
         cell_start[c] = row + 1
-        r2 = r0_sq + gamma * age[k]
-        pk = amplitude / (r2 * math.sqrt(r2))
+        if age[k] != last_age:
+            last_age = age[k]
+            r2 = r0_sq + gamma * last_age
+            pk = amplitude / (r2 * math.sqrt(r2))
+            cut2 = 2.0 * r2 * math.log(pk / cutoff_level)
+            inv_2r2 = 0.5 / r2
         table[row, T_NORTH] = north[k]
         table[row, T_EAST] = east[k]
         table[row, T_Z] = z[k]
-        table[row, T_CUT2] = 2.0 * r2 * math.log(pk / cutoff_level)
-        table[row, T_INV_2R2] = 0.5 / r2
+        table[row, T_CUT2] = cut2
+        table[row, T_INV_2R2] = inv_2r2
         table[row, T_PEAK] = pk
     for c in range(n_cells, 0, -1):  # back to starts
         cell_start[c] = cell_start[c - 1]

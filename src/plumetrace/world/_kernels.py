@@ -226,6 +226,7 @@ DEAD = -1.0
 """The age that marks a dead filament's slot (a hole) until :func:`compact_filaments` removes it."""
 
 
+@njit(_F(_F, _F, _F, _F), cache=True)
 def age_at_floor(r0_sq: float, gamma: float, amplitude: float, floor: float) -> float:
     """The age (s) beyond which a filament's peak amplitude / R^3, R^2 = r0_sq + gamma * age, is below ``floor``.
 
