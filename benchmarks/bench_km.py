@@ -19,12 +19,28 @@ import resource
 import statistics
 import time
 
+import numpy as np
+
 from bench_plume import machine_description
 from plumetrace.scenario import load_scenario
 from plumetrace.world.scenario import build_world
 from plumetrace.world.threads import limit_threads, thread_limit
 
 TARGET = 50.0
+ISSUE_NORMAL_NS = 9.5
+"""NumPy's bulk standard normal on this machine when issue 14 was written (ns): a yardstick for its speed now."""
+
+
+def normal_ns() -> float:
+    """NumPy's bulk ``standard_normal`` now, ns per normal (median of 9 draws of 3e6)."""
+    rng = np.random.default_rng(0)
+    out = np.empty(3_000_000)
+    times = []
+    for _ in range(9):
+        t = time.perf_counter()
+        rng.standard_normal(out=out)
+        times.append(time.perf_counter() - t)
+    return statistics.median(times) / out.size * 1e9
 
 
 def track(t: float, source: tuple[float, float], direction_deg: float) -> tuple[float, float]:
@@ -94,6 +110,11 @@ def main() -> None:
         f"{args.seconds:g} s simulated in {wall:.2f} s = {factor:.1f}x real time with {plume.n_filaments:,} live "
         f"filaments (target >= {TARGET:g}x: ratio to target {factor / TARGET:.2f}); {hits} of {9 * steps} "
         f"queries above 0.2 ppb; peak resident memory {peak_mb:.0f} MB"
+    )
+    speed = normal_ns()
+    print(
+        f"  yardstick: NumPy draws a normal in {speed:.1f} ns now ({ISSUE_NORMAL_NS:g} ns when issue 14 was "
+        f"written): at that speed about {factor * speed / ISSUE_NORMAL_NS:.0f}x real time"
     )
     print(f"  load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 

@@ -207,6 +207,12 @@ def main() -> None:
             f"(target >= {TARGET_SPEEDUP:g}x: ratios to target {speedup / TARGET_SPEEDUP:.2f}, "
             f"{s1 / s2 / TARGET_SPEEDUP:.2f})"
         )
+    from bench_km import ISSUE_NORMAL_NS, normal_ns
+
+    print(
+        f"  yardstick: NumPy draws a normal in {normal_ns():.1f} ns now ({ISSUE_NORMAL_NS:g} ns when issue 14 was "
+        "written); the ratios above are within this run"
+    )
     print(f"  load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 

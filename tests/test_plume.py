@@ -229,8 +229,11 @@ def test_bad_parameters_are_refused_with_their_name() -> None:
 
 _THREADS_SCRIPT = """
 import hashlib, json, numpy as np
+from plumetrace.world import flow as flow_module, plume as plume_module
 from plumetrace.world.flow import MeanderingFlow
 from plumetrace.world.plume import FilamentPlume, spin_up
+# every kernel that has a parallel twin runs it whenever more than one thread is allowed
+plume_module.PARALLEL_MIN_FILAMENTS = plume_module.PARALLEL_MIN_POINTS = flow_module.PARALLEL_MIN_NODES = 0
 out = {}
 for threads in (1, 2, 4):
     box = (-150.0, 150.0, -150.0, 150.0)
@@ -247,8 +250,8 @@ print(json.dumps(out))
 
 
 def test_the_plume_is_the_same_on_any_number_of_threads() -> None:
-    """1 thread (the serial kernels), 2 and 4 (the parallel ones; 4 on any machine: NUMBA_NUM_THREADS is set for
-    the subprocess) give the same filaments and the same concentrations, bit for bit."""
+    """1 thread (the serial kernels), 2 and 4 (the parallel ones, at any size; 4 on any machine: NUMBA_NUM_THREADS
+    is set for the subprocess) give the same filaments and the same concentrations, bit for bit."""
     env = {**os.environ, "NUMBA_NUM_THREADS": "4"}
     run = subprocess.run([sys.executable, "-c", _THREADS_SCRIPT], env=env, capture_output=True, text=True, check=True)
     out = json.loads(run.stdout)

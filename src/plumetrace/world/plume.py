@@ -50,7 +50,7 @@ from plumetrace.world.threads import thread_limit
 FArray = npt.NDArray[np.float64]
 
 _TWO_PI_15 = (2.0 * math.pi) ** 1.5
-PARALLEL_MIN_FILAMENTS = 8192
+PARALLEL_MIN_FILAMENTS = 50_000
 """Below this many filaments a step runs on one thread (starting the others costs more than they save)."""
 PARALLEL_MIN_POINTS = 2048
 """Below this many points an array query runs on one thread."""
@@ -58,7 +58,7 @@ COMPACT_FRACTION = 0.25
 """The live filaments close up when more than this fraction of the slots are holes (it changes no result)."""
 WINDOW_MIN_FILAMENTS = 50_000
 """From this many live filaments on, a point query sorts only the filaments of a window around it."""
-WATCH_MARGIN_M = 10.0
+WATCH_MARGIN_M = 5.0
 """A window reaches this far (m) beyond a query's neighbourhood: farther than a vehicle goes in a plume step."""
 
 
