@@ -42,6 +42,7 @@ from plumetrace.world.plume import FilamentPlume, spin_up
 BYTES_PER_UPDATE = 72
 TARGET_FLOOR_RATIO = 2.0
 TARGET_SPEEDUP = 1.7
+KEY = np.uint64(12345)
 
 
 @njit(cache=True)
@@ -123,11 +124,11 @@ def kernel_figures(n: int, repeats: int) -> dict[str, float]:
             w[:] = b
 
     def update(kernel: Callable[..., object]) -> Callable[[], object]:
-        return lambda: kernel(n, *work, flag, 12345, p, g.v_north, g.v_east)
+        return lambda: kernel(n, *work, flag, KEY, p, g.v_north, g.v_east)
 
     def parallel() -> object:
         numba.set_num_threads(2)
-        return _kernels.update_filaments_parallel(n, *work, flag, 12345, p, g.v_north, g.v_east)
+        return _kernels.update_filaments_parallel(n, *work, flag, KEY, p, g.v_north, g.v_east)
 
     kinds: dict[str, tuple[Callable[[], object], Callable[[], object] | None]] = {
         "memory": (lambda: stream_state(n, *work), fresh),
@@ -135,7 +136,7 @@ def kernel_figures(n: int, repeats: int) -> dict[str, float]:
         "stream normals": (lambda: stream_normals(n, np.uint64(12345)), None),
         "engine": (update(_kernels.update_filaments), fresh),
         "engine, meandering flow": (
-            lambda: _kernels.update_filaments(n, *work, flag, 12345, pm, gm.v_north, gm.v_east),
+            lambda: _kernels.update_filaments(n, *work, flag, KEY, pm, gm.v_north, gm.v_east),
             fresh,
         ),
         "engine, 2 threads": (parallel, fresh),

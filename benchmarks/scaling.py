@@ -215,7 +215,7 @@ def figure(
         axes[0].loglog(n, 1e3 * n / pompy_rate, "--", color="tab:red", label=f"pompy update alone ({pompy_rate:.3g}/s)")
     axes[0].set_title("against live filaments (uniform 0.1 m/s flow, default plume)", fontsize=10)
     axes[1].set_title(f"{threads} threads against one", fontsize=10)
-    axes[2].set_title("against domain size (default meandering flow and plume, 1 thread)", fontsize=10)
+    axes[2].set_title("against domain size (meandering flow, 1 thread)", fontsize=10)
     ax2 = axes[2].twiny()
     ax2.set_xscale("log")
     ax2.set_xlim(axes[2].get_xlim())

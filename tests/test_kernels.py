@@ -56,7 +56,7 @@ def test_interpolation_matches_reference(seed: int) -> None:
 
 def stream_normals(step_key: int, ids: np.ndarray) -> np.ndarray:
     """Filament ``ids[k]``'s three normals at the step of ``step_key`` (rows: north, east, vertical)."""
-    keys = [_stream.mix(step_key, int(i)) for i in ids]
+    keys = [np.uint64(_stream.mix(step_key, int(i))) for i in ids]
     return np.array([[_stream.normal(key, j, 3) for key in keys] for j in range(3)])
 
 
@@ -104,7 +104,7 @@ def test_filament_update_matches_reference(seed: int, parallel: bool, uniform: b
     params[[kernels.P_WATCH, kernels.P_WATCH_NORTH_LO, kernels.P_WATCH_NORTH_HI]] = 1.0, watch[0], watch[1]
     params[[kernels.P_WATCH_EAST_LO, kernels.P_WATCH_EAST_HI]] = watch[2], watch[3]
     flag = np.full(n, 7, dtype=np.uint8)
-    dead, age_lo, age_hi = update(n, north, east, z, age, ids, flag, step_key, params, grid[4], grid[5])
+    dead, age_lo, age_hi = update(n, north, east, z, age, ids, flag, np.uint64(step_key), params, grid[4], grid[5])
 
     # reference
     xi = stream_normals(step_key, s0[4])

@@ -42,10 +42,13 @@ def test_mix_is_splitmix64() -> None:
 
 
 def test_uniform_takes_the_top_53_bits() -> None:
-    assert _stream.uniform(0) == 0.0
-    assert _stream.uniform(MASK) == 1.0 - 2.0**-53
-    assert _stream.uniform(1 << 63) == 0.5
-    assert _stream.uniform((1 << 11) - 1) == 0.0  # the low 11 bits are not used
+    def uniform(bits: int) -> float:
+        return float(_stream.uniform(np.uint64(bits)))
+
+    assert uniform(0) == 0.0
+    assert uniform(MASK) == 1.0 - 2.0**-53
+    assert uniform(1 << 63) == 0.5
+    assert uniform((1 << 11) - 1) == 0.0  # the low 11 bits are not used
 
 
 def test_ziggurat_layers_have_equal_area() -> None:

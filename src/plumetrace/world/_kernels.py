@@ -116,12 +116,13 @@ def set_bilinear(
 
 
 def serial_and_parallel(signature: Any, kernel: Callable[..., Any]) -> tuple[Any, Any]:
-    """``kernel`` (written with ``prange``) compiled twice: serially (``prange`` is ``range``) and with its
-    ``prange`` loop shared among numba's threads (named ``<kernel>_parallel``, cached apart)."""
+    """``kernel`` (written with ``prange``) compiled twice: serially (``prange`` is ``range``) for ``signature``
+    at import, and with its ``prange`` loop shared among numba's threads (named ``<kernel>_parallel``, cached
+    apart) at its first call, since compiling it costs seconds and small runs never call it."""
     twin = types.FunctionType(kernel.__code__, kernel.__globals__, kernel.__name__ + "_parallel")
     twin.__qualname__ = kernel.__qualname__ + "_parallel"
     twin.__doc__ = f"``{kernel.__name__}`` on numba's threads: the same result on any number of them."
-    return njit(signature, cache=True)(kernel), njit(signature, cache=True, parallel=True)(twin)
+    return njit(signature, cache=True)(kernel), njit(cache=True, parallel=True)(twin)
 
 
 _MEANDER_SIG = _F(_A2, _A2, _A2, _A2, _A2, _A2, _A, _F, int64, _F, _F, _F, _F, _F, _F, _F, _F, _F)

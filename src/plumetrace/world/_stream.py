@@ -59,13 +59,13 @@ def mix(key: U64, i: U64) -> U64:
     return x ^ (x >> _S31)
 
 
-@njit(float64(uint64), cache=True, inline="always")
+@njit(cache=True, inline="always")
 def uniform(bits: U64) -> float:
     """The top 53 of 64 random bits as a uniform in [0, 1)."""
     return np.int64(bits >> _S11) * _TWO_M53
 
 
-@njit(float64(uint64, int64, int64), cache=True, inline="always")
+@njit(cache=True, inline="always")
 def normal(key: U64, j: int, stride: int) -> float:
     """A standard normal from the draws ``mix(key, j)``, ``mix(key, j + stride)``, ... (ziggurat).
 

@@ -24,7 +24,7 @@ from plumetrace.world.threads import thread_limit
 
 FArray = npt.NDArray[np.float64]
 
-PARALLEL_MIN_NODES = 20_000
+PARALLEL_MIN_NODES = 100_000
 """From this many grid nodes on, a meandering field's sub-steps run on every allowed thread."""
 
 

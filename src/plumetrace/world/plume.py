@@ -319,7 +319,7 @@ class FilamentPlume:
             update = _kernels.update_filaments_parallel
         dead, lo, hi = update(
             n, self._north, self._east, self._z, self._age, self._id, self._flag,
-            _stream.mix(self._motion_key, self.steps), self._params, g.v_north, g.v_east,
+            np.uint64(_stream.mix(self._motion_key, self.steps)), self._params, g.v_north, g.v_east,
         )  # fmt: skip
         self._holes += int(dead)
         self._age_range = (lo, hi)
