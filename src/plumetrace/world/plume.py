@@ -50,7 +50,7 @@ from plumetrace.world.threads import thread_limit
 FArray = npt.NDArray[np.float64]
 
 _TWO_PI_15 = (2.0 * math.pi) ** 1.5
-PARALLEL_MIN_FILAMENTS = 8192
+PARALLEL_MIN_FILAMENTS = 50_000
 """Below this many filaments a step runs on one thread (starting the others costs more than they save)."""
 PARALLEL_MIN_POINTS = 2048
 """Below this many points an array query runs on one thread."""
@@ -58,7 +58,7 @@ COMPACT_FRACTION = 0.25
 """The live filaments close up when more than this fraction of the slots are holes (it changes no result)."""
 WINDOW_MIN_FILAMENTS = 50_000
 """From this many live filaments on, a point query sorts only the filaments of a window around it."""
-WATCH_MARGIN_M = 10.0
+WATCH_MARGIN_M = 5.0
 """A window reaches this far (m) beyond a query's neighbourhood: farther than a vehicle goes in a plume step."""
 
 
@@ -319,7 +319,7 @@ class FilamentPlume:
             update = _kernels.update_filaments_parallel
         dead, lo, hi = update(
             n, self._north, self._east, self._z, self._age, self._id, self._flag,
-            _stream.mix(self._motion_key, self.steps), self._params, g.v_north, g.v_east,
+            np.uint64(_stream.mix(self._motion_key, self.steps)), self._params, g.v_north, g.v_east,
         )  # fmt: skip
         self._holes += int(dead)
         self._age_range = (lo, hi)
