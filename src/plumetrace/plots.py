@@ -79,6 +79,13 @@ def mean_flow(log: Mapping[str, Any]) -> tuple[float, float, str] | None:
     return None
 
 
+def save(fig: Figure, out: str | Path) -> None:
+    """Save a figure at 120 dpi; a PNG with zlib level 1, which for these line figures is about as small as the
+    default level 6 (1 % larger) and saves about 60 ms."""
+    options: dict[str, Any] = {"pil_kwargs": {"compress_level": 1}} if Path(out).suffix.lower() == ".png" else {}
+    fig.savefig(out, dpi=120, **options)
+
+
 def masked_track(x: np.ndarray, y: np.ndarray, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The rows of the track (``x``, ``y``) where ``sel`` holds, each run of them followed by one gap (x NaN):
     the line ``np.where(sel, x, nan), y`` draws, with one vertex per gap instead of one per row outside ``sel``
@@ -182,7 +189,7 @@ def trajectory_figure(
     if title:
         ax.set_title(title)
     if out is not None:
-        fig.savefig(out, dpi=120)
+        save(fig, out)
     return fig
 
 
@@ -250,7 +257,7 @@ def flow_figure(log: Mapping[str, Any], *, title: str = "", out: str | Path | No
     if title:
         fig.suptitle(title)
     if out is not None:
-        fig.savefig(out, dpi=120)
+        save(fig, out)
     return fig
 
 
@@ -283,5 +290,5 @@ def behavior_timeline_figure(log: Mapping[str, Any], *, title: str = "", out: st
     if title:
         ax.set_title(title)
     if out is not None:
-        fig.savefig(out, dpi=120)
+        save(fig, out)
     return fig
