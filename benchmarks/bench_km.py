@@ -14,33 +14,16 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import resource
 import statistics
 import time
 
-import numpy as np
-
-from bench_plume import machine_description
+from bench_plume import ISSUE_NORMAL_NS, MachineWatch, machine_description, normal_ns
 from plumetrace.scenario import load_scenario
 from plumetrace.world.scenario import build_world
 from plumetrace.world.threads import limit_threads, thread_limit
 
 TARGET = 50.0
-ISSUE_NORMAL_NS = 9.5
-"""NumPy's bulk standard normal on this machine when issue 14 was written (ns): a yardstick for its speed now."""
-
-
-def normal_ns() -> float:
-    """NumPy's bulk ``standard_normal`` now, ns per normal (median of 9 draws of 3e6)."""
-    rng = np.random.default_rng(0)
-    out = np.empty(3_000_000)
-    times = []
-    for _ in range(9):
-        t = time.perf_counter()
-        rng.standard_normal(out=out)
-        times.append(time.perf_counter() - t)
-    return statistics.median(times) / out.size * 1e9
 
 
 def track(t: float, source: tuple[float, float], direction_deg: float) -> tuple[float, float]:
@@ -68,7 +51,7 @@ def main() -> None:
     scenario = load_scenario("KM3")
     print("plumetrace kilometre-scale plume (scenario KM3)")
     print(f"  {machine_description()}; kernel threads: {threads}")
-    print(f"  load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    watch = MachineWatch()
     with limit_threads(threads):
         t = time.perf_counter()
         world = build_world(
@@ -116,7 +99,7 @@ def main() -> None:
         f"  yardstick: NumPy draws a normal in {speed:.1f} ns now ({ISSUE_NORMAL_NS:g} ns when issue 14 was "
         f"written): at that speed about {factor * speed / ISSUE_NORMAL_NS:.0f}x real time"
     )
-    print(f"  load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"  {watch.report()}")
 
 
 if __name__ == "__main__":

@@ -14,8 +14,11 @@ measured on this machine) and the ratio to issue 14's target of twice the baseli
 ``--against SRC``: a plumetrace source tree (``src`` of another checkout, e.g. ``git archive <commit> | tar -x
 -C /tmp/base`` gives ``/tmp/base/src``) run the same way in the same invocation: each of ``--repeats`` rounds runs
 this tree's and that tree's experiment in fresh processes, one after the other, and the ratio of the medians is
-printed, so that a loaded machine slows both alike. ``--cpu``: also the same missions run one after the other in
-one process, timed in CPU seconds (missions per CPU minute of one worker: the figure a loaded machine moves least).
+printed, so that a loaded machine slows both alike. Since another tree (another random stream) flies other
+missions of other lengths from the same seeds, the mission speed (simulated seconds per wall second of the
+missions inside the workers) is printed beside the rates: the like-for-like figure. ``--cpu``: also the same
+missions run one after the other in one process, timed in CPU seconds (missions per CPU minute of one worker:
+the figure a loaded machine moves least).
 """
 
 from __future__ import annotations
@@ -59,6 +62,7 @@ def measure(workers: int, seeds: int) -> dict[str, Any]:
         "per_mission": per_mission,
         "sim": statistics.median(r["sim_s"] for r in rows),
         "alone_per_worker": 60.0 / per_mission,
+        "sim_rate": sum(r["sim_s"] for r in rows) / sum(r["wall_s"] for r in rows),
         "declared": sum(1 for r in rows if r["declared"]),
         "errors": report.errors,
     }
@@ -73,27 +77,30 @@ def measure_cpu(seeds: int) -> dict[str, Any]:
     from plumetrace.montecarlo.worker import run_mission
 
     experiment = experiment_from_dict({"experiment": {"name": "bench", "seeds": seeds}})
-    cpus = []
+    cpus, sims = [], []
     for key in experiment.run_order():
         task = make_task(experiment, key)
         c0 = time.process_time()
-        run_mission(task)
+        row = run_mission(task)
         cpus.append(time.process_time() - c0)
+        sims.append(row["sim_s"])
     per_mission = statistics.median(cpus)
-    return {"cpu_per_mission": per_mission, "per_cpu_min": 60.0 / per_mission}
+    return {"cpu_per_mission": per_mission, "per_cpu_min": 60.0 / per_mission, "sim_per_cpu": sum(sims) / sum(cpus)}
 
 
 def describe(m: dict[str, Any]) -> str:
     w = m["workers"]
     cpu = (
         f"; in one process {m['cpu_per_mission']:.2f} s CPU a mission = {m['per_cpu_min']:.1f} missions per CPU minute"
+        f" ({m['sim_per_cpu']:.0f} simulated s per CPU s)"
         if "per_cpu_min" in m
         else ""
     )
     return (
         f"{w} worker{'s' if w > 1 else ''}: {m['missions']} missions in {m['wall']:5.1f} s = {m['per_min']:5.1f} "
         f"missions/min ({m['per_min'] / w:.1f} per worker); one mission {m['per_mission']:.2f} s wall for "
-        f"{m['sim']:.0f} s simulated (median); workers alone {m['alone_per_worker']:5.1f} missions/min per worker; "
+        f"{m['sim']:.0f} s simulated (median), {m['sim_rate']:.0f} simulated s per wall s; "
+        f"workers alone {m['alone_per_worker']:5.1f} missions/min per worker; "
         f"{m['declared']} declared, {m['errors']} errors{cpu}"
     )
 
@@ -132,9 +139,10 @@ def main() -> None:
     if args.json:
         print(json.dumps({**measure(args.workers[0], args.seeds), **(measure_cpu(args.seeds) if args.cpu else {})}))
         return
-    from bench_plume import machine_description
+    from bench_plume import MachineWatch, machine_description
 
     print(machine_description())
+    watch = MachineWatch()
     print(f"scenario MSN008r1, {args.seeds} missions per run")
     if args.against is None:
         for workers in args.workers:
@@ -145,6 +153,7 @@ def main() -> None:
                 f"    workers alone per worker / baseline {args.baseline:g}: {ratio:.2f}x; "
                 f"{ratio / TARGET:.2f} of the target {TARGET:g}x"
             )
+        print(watch.report())
         return
     here = str(Path(__file__).resolve().parents[1] / "src")
     for workers in args.workers:
@@ -154,14 +163,24 @@ def main() -> None:
             theirs.append(in_subprocess(workers, args.seeds, args.against, args.cpu))
             print(f"  round {k}, this tree:  " + describe(ours[-1]))
             print(f"  round {k}, {args.against}: " + describe(theirs[-1]))
-        keys = [("alone_per_worker", "workers alone per worker"), ("per_min", "whole run")]
-        for key, what in keys + ([("per_cpu_min", "per CPU minute, one process")] if args.cpu else []):
+        keys = [
+            ("alone_per_worker", "workers alone per worker", "missions/min"),
+            ("per_min", "whole run", "missions/min"),
+            ("sim_rate", "mission speed in a worker (the same work whatever the missions' lengths)", "simulated s/s"),
+        ]
+        if args.cpu:
+            keys += [
+                ("per_cpu_min", "per CPU minute, one process", "missions/min"),
+                ("sim_per_cpu", "simulated seconds per CPU second, one process", "simulated s/s"),
+            ]
+        for key, what, unit in keys:
             a = statistics.median(m[key] for m in ours)
             b = statistics.median(m[key] for m in theirs)
             print(
-                f"  {workers} worker(s), {what}: this tree {a:.1f}, {args.against} {b:.1f} missions/min; "
+                f"  {workers} worker(s), {what}: this tree {a:.1f}, {args.against} {b:.1f} {unit}; "
                 f"{a / b:.2f}x, {a / b / TARGET:.2f} of the target {TARGET:g}x"
             )
+    print(watch.report())
 
 
 if __name__ == "__main__":

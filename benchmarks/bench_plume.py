@@ -67,6 +67,69 @@ def machine_description() -> str:
     )
 
 
+ISSUE_NORMAL_NS = 9.5
+"""NumPy's bulk standard normal on this machine when issue 14 was written (ns): a yardstick for its speed now."""
+
+
+def normal_ns() -> float:
+    """NumPy's bulk ``standard_normal`` now, ns per normal (median of 9 draws of 3e6)."""
+    rng = np.random.default_rng(0)
+    out = np.empty(3_000_000)
+    times = []
+    for _ in range(9):
+        t = time.perf_counter()
+        rng.standard_normal(out=out)
+        times.append(time.perf_counter() - t)
+    return statistics.median(times) / out.size * 1e9
+
+
+class MachineWatch:
+    """What else the machine did while a benchmark ran, from ``/proc/stat`` (Linux) and the load average.
+
+    Started at construction; :meth:`report` says how much of the machine's CPU time the hypervisor withheld
+    (steal: a virtual machine's CPUs lent to other guests) and how much other processes used, beside the load
+    averages before and after. Both shares are of all logical CPUs' time over the interval.
+    """
+
+    def __init__(self) -> None:
+        self.load = os.getloadavg()
+        self.stat = _proc_stat()
+        self.own = _own_cpu_s()
+
+    def report(self) -> str:
+        load = os.getloadavg()
+        text = f"load average {self.load[0]:.2f} before, {load[0]:.2f} after"
+        stat = _proc_stat()
+        if self.stat is None or stat is None:
+            return text
+        total = stat[0] - self.stat[0]
+        if total <= 0:
+            return text
+        steal = (stat[2] - self.stat[2]) / total
+        others = max(0.0, (stat[1] - self.stat[1]) * _TICK_S - (_own_cpu_s() - self.own)) / (total * _TICK_S)
+        return f"{text}; steal {100 * steal:.0f} % and other processes {100 * others:.0f} % of the CPUs' time"
+
+
+_TICK_S = 1.0 / os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 0.01
+
+
+def _proc_stat() -> tuple[int, int, int] | None:
+    """(all, busy, stolen) clock ticks of all CPUs since boot, or None where /proc/stat is missing."""
+    try:
+        with open("/proc/stat") as fh:
+            v = [int(x) for x in fh.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return None
+    user, nice, system, _idle, _iowait, irq, softirq, steal = v
+    return sum(v), user + nice + system + irq + softirq, steal
+
+
+def _own_cpu_s() -> float:
+    """CPU seconds of this process and its finished children."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def median_time(fn: Callable[[], object], repeats: int) -> float:
     times = []
     for _ in range(repeats):

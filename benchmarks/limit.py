@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import copy
 import math
-import os
 import statistics
 import time
 from collections.abc import Callable
@@ -34,7 +33,7 @@ import numba
 import numpy as np
 from numba import njit
 
-from bench_plume import machine_description
+from bench_plume import ISSUE_NORMAL_NS, MachineWatch, machine_description, normal_ns
 from plumetrace.world import _kernels, _stream
 from plumetrace.world.flow import MeanderingFlow, UniformFlow
 from plumetrace.world.plume import FilamentPlume, spin_up
@@ -179,7 +178,7 @@ def main() -> None:
     args = parser.parse_args()
     print("plumetrace engine against the machine's floor (issue 14)")
     print(f"  {machine_description()}; numba threads available: {numba.config.NUMBA_NUM_THREADS}")
-    print(f"  load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    watch = MachineWatch()
     for n in args.sizes:
         t = {k: v / n * 1e9 for k, v in kernel_figures(n, args.repeats).items()}  # ns per filament
         normals = min(t["generator normals"], t["stream normals"])
@@ -208,13 +207,12 @@ def main() -> None:
             f"(target >= {TARGET_SPEEDUP:g}x: ratios to target {speedup / TARGET_SPEEDUP:.2f}, "
             f"{s1 / s2 / TARGET_SPEEDUP:.2f})"
         )
-    from bench_km import ISSUE_NORMAL_NS, normal_ns
 
     print(
         f"  yardstick: NumPy draws a normal in {normal_ns():.1f} ns now ({ISSUE_NORMAL_NS:g} ns when issue 14 was "
         "written); the ratios above are within this run"
     )
-    print(f"  load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"  {watch.report()}")
 
 
 if __name__ == "__main__":

@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import copy
 import math
-import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -40,7 +39,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bench_plume import machine_description
+from bench_plume import MachineWatch, machine_description
 from plumetrace.world.flow import Flow, MeanderingFlow, UniformFlow
 from plumetrace.world.plume import FilamentPlume, spin_up
 from plumetrace.world.threads import thread_limit
@@ -244,12 +243,12 @@ def main() -> None:
     machine = machine_description()
     threads = thread_limit()
     print(machine)
-    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    watch = MachineWatch()
     print(f"against live filaments (1 and {threads} threads):")
     fil = against_filaments([1_000, 3_000, 10_000, 30_000, 100_000, 300_000, 1_000_000], args.steps, threads)
     print("against domain size (1 thread):")
     dom = against_domain([100.0, 200.0, 400.0, 800.0, 1600.0], args.steps)
-    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"{watch.report()}")
     print()
     print(table(fil, "target live", "{:,.0f}", threads))
     print()

@@ -172,9 +172,10 @@ def main() -> None:
     if args.worker:
         worker(args.scenario, args.worker)
         return
-    from bench_plume import machine_description
+    from bench_plume import MachineWatch, machine_description
 
     print(machine_description())
+    watch = MachineWatch()
     print(f"plumetrace simulate --scenario {args.scenario}: {args.runs} runs, each the command then its breakdown")
     here = str(Path(__file__).resolve().parents[1] / "src")
     trees = {"this tree": here, **({args.against: args.against} if args.against else {})}
@@ -197,6 +198,7 @@ def main() -> None:
     ratios = {name: report(name, *runs[name]) for name in trees}
     if args.against:
         print(f"ratio this tree / {args.against}: {ratios['this tree'] / ratios[args.against]:.2f}x")
+    print(watch.report())
 
 
 if __name__ == "__main__":

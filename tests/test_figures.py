@@ -80,14 +80,21 @@ def test_the_trajectory_draws_legs_markers_arrow_and_detections_under_the_track(
     assert dy == pytest.approx(0.0, abs=1e-12) and dx > 0  # toward east: to the right
 
 
-def test_the_trajectory_legend_lies_beside_the_axes() -> None:
-    fig = trajectory_figure(straight_log(), None, source=(30.0, 1.0), home=(0.0, 0.0), rendezvous=(-5.0, 0.0))
+@pytest.mark.parametrize("behavior", ["track_in", "a_behavior_with_a_much_longer_name_than_the_amp_uses"])
+def test_the_trajectory_legend_lies_beside_the_axes_and_everything_inside_the_figure(behavior: str) -> None:
+    log = straight_log()
+    log["behavior"] = np.where(log["behavior"] == "track_in", behavior, log["behavior"])
+    fig = trajectory_figure(log, None, source=(30.0, 1.0), home=(0.0, 0.0), rendezvous=(-5.0, 0.0), title="a title")
     renderer = FigureCanvasAgg(fig).get_renderer()
-    fig.draw(renderer)  # the constrained layout, as saved
+    fig.draw(renderer)  # as saved
     (legend,) = fig.legends
-    box, axes = legend.get_window_extent(renderer), fig.axes[0].get_window_extent(renderer)
+    ax = fig.axes[0]
+    box, axes = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
     assert box.x0 > axes.x1 and box.x1 <= fig.bbox.x1  # right of the track, inside the figure
-    assert "track-in" in [t.get_text() for t in legend.get_texts()]
+    assert behavior.replace("_", "-") in [t.get_text() for t in legend.get_texts()]
+    drawn = ax.get_tightbbox(renderer)  # tick labels, axis labels and title
+    assert drawn.x0 >= fig.bbox.x0 and drawn.y0 >= fig.bbox.y0 and drawn.y1 <= fig.bbox.y1
+    assert drawn.x1 < box.x0
 
 
 def test_the_trajectory_of_a_minimal_log_has_one_track() -> None:

@@ -129,8 +129,8 @@ def trajectory_figure(
         px, py = np.vectorize(oparea.to_planning)(n, e) if n.size else (n, e)
         return np.asarray(px), np.asarray(py)
 
-    fig = Figure(figsize=(8.0, 6.5), layout="constrained")
-    ax = fig.subplots()
+    fig = Figure(figsize=TRAJECTORY_SIZE_IN)
+    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))  # placed beside the legend at the end
     if oparea is not None:
         corners = oparea.corners_ne()
         cx, cy = xy([c[0] for c in corners + corners[:1]], [c[1] for c in corners + corners[:1]])
@@ -185,12 +185,32 @@ def trajectory_figure(
     if flow is not None:
         _flow_arrow(ax, flow, frame, oparea)
     ax.grid(True, lw=0.3, alpha=0.6)
-    fig.legend(loc="outside right upper", fontsize=8, framealpha=0.85)  # beside the axes: it never hides the track
     if title:
         ax.set_title(title)
+    _axes_beside_legend(fig, ax)
     if out is not None:
         save(fig, out)
     return fig
+
+
+TRAJECTORY_SIZE_IN = (8.0, 6.5)
+"""Width and height of the trajectory figure, inches."""
+_LEGEND_FONT_PT = 8.0
+
+
+def _axes_beside_legend(fig: Figure, ax: Any) -> None:
+    """The legend in the figure's top-right corner and the axes in the rest, with room for the tick labels,
+    axis labels and title: a fixed layout sized from the legend's longest label. A constrained layout would
+    find the same places by drawing the figure once more before saving it (about a third of its time)."""
+    width_in, height_in = TRAJECTORY_SIZE_IN
+    labels = [line.get_label() for line in ax.get_lines() if not line.get_label().startswith("_")]
+    char_in = 0.55 * _LEGEND_FONT_PT / 72.0  # the mean advance of a DejaVu Sans character, about 0.55 em
+    legend_in = 0.55 + char_in * max((len(label) for label in labels), default=0)  # handle, padding, frame
+    right = 1.0 - (legend_in + 0.1) / width_in
+    left, bottom, top = 0.75 / width_in, 0.5 / height_in, 1.0 - 0.35 / height_in
+    ax.set_position((left, bottom, right - left - 0.1 / width_in, top - bottom))
+    # beside the axes: it never hides the track
+    fig.legend(loc="upper left", bbox_to_anchor=(right, top), fontsize=_LEGEND_FONT_PT, framealpha=0.85)
 
 
 def _flow_arrow(ax: Any, flow: tuple[float, float, str], frame: str, oparea: OpArea | None) -> None:

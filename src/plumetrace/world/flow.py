@@ -34,7 +34,9 @@ class FlowGrid(NamedTuple):
     Node ``[i, j]`` is at (``north0 + i * d_north``, ``east0 + j * d_east``) (m). ``v_north``, ``v_east``: node
     velocities (m/s), C-contiguous float64 of shape (n_north, n_east), each axis at least 2. Between nodes the
     field is bilinear; outside the grid it takes the nearest edge value. The arrays are the flow's own
-    buffers: read them, do not keep them past the next :meth:`Flow.step`.
+    buffers: read them, do not keep them past the next :meth:`Flow.step`. ``uniform``: every node holds the
+    same velocity (the plume then uses ``[0, 0]`` without interpolating; a grid that is uniform but not
+    marked so is interpolated, to within rounding the same).
     """
 
     north0: float
@@ -43,6 +45,7 @@ class FlowGrid(NamedTuple):
     d_east: float
     v_north: FArray
     v_east: FArray
+    uniform: bool = False
 
 
 @runtime_checkable
@@ -114,7 +117,7 @@ class _GriddedFlow:
 
 
 def _uniform_grid(v_north: float, v_east: float) -> FlowGrid:
-    return FlowGrid(0.0, 0.0, 1.0, 1.0, np.full((2, 2), float(v_north)), np.full((2, 2), float(v_east)))
+    return FlowGrid(0.0, 0.0, 1.0, 1.0, np.full((2, 2), float(v_north)), np.full((2, 2), float(v_east)), True)
 
 
 class UniformFlow(_GriddedFlow):

@@ -305,11 +305,10 @@ class FilamentPlume:
             self.released_total += k
         self._n = n
         g = self.flow.grid()
-        uniform = g.v_north.shape == (2, 2) and np.ptp(g.v_north) == 0.0 and np.ptp(g.v_east) == 0.0
         self._flagged = self._watch if self.n_filaments + k >= WINDOW_MIN_FILAMENTS else None
         self._params[:] = (
             dt, self.sigma_h, self.kz, self._age_max, self._top, *self.domain,
-            g.north0, g.east0, 1.0 / g.d_north, 1.0 / g.d_east, float(uniform),
+            g.north0, g.east0, 1.0 / g.d_north, 1.0 / g.d_east, float(g.uniform),
             float(self._flagged is not None), *(self._flagged or (0.0, 0.0, 0.0, 0.0)),
         )  # fmt: skip
         threads = self._threads_for(n - self._holes, PARALLEL_MIN_FILAMENTS)
