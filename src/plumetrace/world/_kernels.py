@@ -67,8 +67,11 @@ def interp_point(
     b = (1.0 - wi) * wj
     c = wi * (1.0 - wj)
     d = wi * wj
-    un = a * u[i, j] + b * u[i, j + 1] + c * u[i + 1, j] + d * u[i + 1, j + 1]
-    ve = a * v[i, j] + b * v[i, j + 1] + c * v[i + 1, j] + d * v[i + 1, j + 1]
+    # unsigned indices (0 <= i <= nn - 2, 0 <= j <= ne - 2): numba then skips its negative-index test per load
+    i0, j0 = np.uint64(i), np.uint64(j)
+    i1, j1 = i0 + np.uint64(1), j0 + np.uint64(1)
+    un = a * u[i0, j0] + b * u[i0, j1] + c * u[i1, j0] + d * u[i1, j1]
+    ve = a * v[i0, j0] + b * v[i0, j1] + c * v[i1, j0] + d * v[i1, j1]
     return un, ve
 
 
@@ -179,24 +182,15 @@ def _advance_meander(
             for j in range(1, ne - 1):
                 uc = src_u[i, j]
                 vc = src_v[i, j]
-                if uc > 0.0:
-                    du_n = (uc - src_u[i - 1, j]) * inv_dn
-                    dv_n = (vc - src_v[i - 1, j]) * inv_dn
-                else:
-                    du_n = (src_u[i + 1, j] - uc) * inv_dn
-                    dv_n = (src_v[i + 1, j] - vc) * inv_dn
-                if vc > 0.0:
-                    du_e = (uc - src_u[i, j - 1]) * inv_de
-                    dv_e = (vc - src_v[i, j - 1]) * inv_de
-                else:
-                    du_e = (src_u[i, j + 1] - uc) * inv_de
-                    dv_e = (src_v[i, j + 1] - vc) * inv_de
-                lap_u = dif_n * (src_u[i + 1, j] - 2.0 * uc + src_u[i - 1, j]) + dif_e * (
-                    src_u[i, j + 1] - 2.0 * uc + src_u[i, j - 1]
-                )
-                lap_v = dif_n * (src_v[i + 1, j] - 2.0 * vc + src_v[i - 1, j]) + dif_e * (
-                    src_v[i, j + 1] - 2.0 * vc + src_v[i, j - 1]
-                )
+                # every neighbour loaded first, the upwind difference then a choice between two values
+                u_s, u_n, u_w, u_e = src_u[i - 1, j], src_u[i + 1, j], src_u[i, j - 1], src_u[i, j + 1]
+                v_s, v_n, v_w, v_e = src_v[i - 1, j], src_v[i + 1, j], src_v[i, j - 1], src_v[i, j + 1]
+                du_n = ((uc - u_s) if uc > 0.0 else (u_n - uc)) * inv_dn
+                dv_n = ((vc - v_s) if uc > 0.0 else (v_n - vc)) * inv_dn
+                du_e = ((uc - u_w) if vc > 0.0 else (u_e - uc)) * inv_de
+                dv_e = ((vc - v_w) if vc > 0.0 else (v_e - vc)) * inv_de
+                lap_u = dif_n * (u_n - 2.0 * uc + u_s) + dif_e * (u_e - 2.0 * uc + u_w)
+                lap_v = dif_n * (v_n - 2.0 * vc + v_s) + dif_e * (v_e - 2.0 * vc + v_w)
                 dst_u[i, j] = uc + h * (lap_u - uc * du_n - vc * du_e)
                 dst_v[i, j] = vc + h * (lap_v - uc * dv_n - vc * dv_e)
         set_bilinear(dst_u, dst_v, noise, mean_north, mean_east, True)
