@@ -88,7 +88,9 @@ class MachineWatch:
 
     Started at construction; :meth:`report` says how much of the machine's CPU time the hypervisor withheld
     (steal: a virtual machine's CPUs lent to other guests) and how much other processes used, beside the load
-    averages before and after. Both shares are of all logical CPUs' time over the interval.
+    averages before and after. Both shares are of all logical CPUs' time over the interval. "Other processes"
+    are those whose CPU time this process does not collect as its children's: a benchmark's own process-pool
+    workers (started through a fork server) count there too.
     """
 
     def __init__(self) -> None:
