@@ -155,3 +155,15 @@ def test_steady_meandering_flow_without_noise_is_the_mean_flow() -> None:
     vn, ve = flow.velocity(np.linspace(-180, 180, 7), np.linspace(180, -180, 7))
     np.testing.assert_allclose(vn, 0.0, atol=1e-15)
     np.testing.assert_allclose(ve, 0.1, rtol=1e-12)
+
+
+def test_only_flows_the_same_at_every_node_mark_their_grid_uniform() -> None:
+    """The plume skips the interpolation for a grid marked uniform: a meandering field must never be."""
+    series = TimeSeriesFlow([0.0, 10.0], [0.0, 0.2], [0.1, -0.1])
+    assert UniformFlow(0.05, -0.08).grid().uniform
+    assert series.grid().uniform
+    series.step(4.0)
+    g = series.grid()
+    assert g.uniform and np.ptp(g.v_north) == 0.0 and g.v_north[0, 0] == pytest.approx(0.08)
+    meander = MeanderingFlow(BOX, 0, meander=0.0)
+    assert not meander.grid().uniform
