@@ -162,11 +162,12 @@ def plume_with(n_target: int) -> tuple[FilamentPlume, UniformFlow]:
     return plume, flow
 
 
-def steady_plume(n_live: int) -> tuple[FilamentPlume, UniformFlow]:
-    """A plume in steady state with about ``n_live`` filaments: n_live / 1000 per second, 1000 s to the edge."""
+def steady_plume(n_live: int, seed: int = 12345, threads: int = 0) -> tuple[FilamentPlume, UniformFlow]:
+    """A plume in steady state with about ``n_live`` filaments: n_live / 1000 per second, 1000 s to the edge
+    (``threads``: the plume's option)."""
     flow = UniformFlow(SPEED, 0.0)
     domain = (0.0, SOURCE[0] + SPEED * 1000.0, -60.0, 60.0)
-    plume = FilamentPlume(flow, SOURCE, domain, 12345, release_rate=n_live / 1000.0, floor=0.0)
+    plume = FilamentPlume(flow, SOURCE, domain, seed, release_rate=n_live / 1000.0, floor=0.0, threads=threads)
     spin_up(plume, flow, 1100.0, 1.0)
     return plume, flow
 

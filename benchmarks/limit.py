@@ -33,10 +33,9 @@ import numba
 import numpy as np
 from numba import njit
 
-from bench_plume import ISSUE_NORMAL_NS, MachineWatch, machine_description, normal_ns
+from bench_plume import ISSUE_NORMAL_NS, MachineWatch, machine_description, normal_ns, steady_plume
 from plumetrace.world import _kernels, _stream
 from plumetrace.world.flow import MeanderingFlow, UniformFlow
-from plumetrace.world.plume import FilamentPlume, spin_up
 
 BYTES_PER_UPDATE = 72
 TARGET_FLOOR_RATIO = 2.0
@@ -149,19 +148,9 @@ def kernel_figures(n: int, repeats: int) -> dict[str, float]:
     return {k: statistics.median(v) for k, v in times.items()}
 
 
-def steady_plume(n_live: int, threads: int) -> tuple[FilamentPlume, UniformFlow]:
-    """About ``n_live`` filaments: n_live / 1000 released per second, 1000 s to the domain's edge, floor 0."""
-    flow = UniformFlow(0.1, 0.0)
-    plume = FilamentPlume(
-        flow, (5.0, 0.0), (0.0, 105.0, -60.0, 60.0), 7, release_rate=n_live / 1000.0, floor=0.0, threads=threads
-    )
-    spin_up(plume, flow, 1100.0, 1.0)
-    return plume, flow
-
-
 def step_figures(n_live: int, repeats: int) -> tuple[float, float, int]:
     """Median seconds of a whole plume step on 1 and on 2 threads (the same plume, stepped alternately)."""
-    one, _ = steady_plume(n_live, threads=2)
+    one, _ = steady_plume(n_live, seed=7, threads=2)
     two = copy.deepcopy(one)
     one.threads, two.threads = 1, 2
     t1, t2 = [], []

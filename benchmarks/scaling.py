@@ -39,8 +39,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bench_plume import MachineWatch, machine_description
-from plumetrace.world.flow import Flow, MeanderingFlow, UniformFlow
+from bench_plume import MachineWatch, machine_description, steady_plume
+from plumetrace.world.flow import Flow, MeanderingFlow
 from plumetrace.world.plume import FilamentPlume, spin_up
 from plumetrace.world.threads import thread_limit
 
@@ -105,11 +105,7 @@ def against_filaments(counts: list[int], steps: int, threads: int) -> list[dict[
     """Each count on one thread and on ``threads``: two copies of one plume, stepped alternately."""
     rows = []
     for n in counts:
-        flow = UniformFlow(0.1, 0.0)
-        plume = FilamentPlume(
-            flow, (5.0, 0.0), (0.0, 105.0, -60.0, 60.0), 1, release_rate=n / 1000.0, floor=0.0, threads=threads
-        )
-        spin_up(plume, flow, 1100.0, 1.0)
+        plume, flow = steady_plume(n, seed=1, threads=threads)
         runs = {1: (plume, flow), threads: copy.deepcopy((plume, flow))}
         runs[1][0].threads = 1
         totals = {t: dict.fromkeys((*PARTS, "live"), 0.0) for t in runs}

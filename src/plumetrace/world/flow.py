@@ -14,13 +14,12 @@ from __future__ import annotations
 import math
 from typing import NamedTuple, Protocol, runtime_checkable
 
-import numba
 import numpy as np
 import numpy.typing as npt
 
 from plumetrace.validation import check_range
 from plumetrace.world import _kernels
-from plumetrace.world.threads import thread_limit
+from plumetrace.world.threads import thread_limit, twin
 
 FArray = npt.NDArray[np.float64]
 
@@ -322,10 +321,8 @@ class MeanderingFlow(_GriddedFlow):
         xi = self._xi[: 8 * n_sub]
         self.rng.standard_normal(out=xi)
         g = self._grid
-        advance = _kernels.advance_meander
-        if g.v_north.size >= PARALLEL_MIN_NODES and thread_limit() > 1:
-            numba.set_num_threads(thread_limit())
-            advance = _kernels.advance_meander_parallel
+        threads = thread_limit() if g.v_north.size >= PARALLEL_MIN_NODES else 1
+        advance = twin(_kernels.advance_meander, _kernels.advance_meander_parallel, threads)
         self._vmax = advance(
             g.v_north, g.v_east, self._u_tmp, self._v_tmp, self._noise, self._noise_rate, xi, h, n_sub,
             g.d_north, g.d_east, self.k_north, self.k_east, self.meander_zeta, self.meander_omega,

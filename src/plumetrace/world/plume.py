@@ -38,14 +38,13 @@ from __future__ import annotations
 import math
 from typing import NamedTuple, overload
 
-import numba
 import numpy as np
 import numpy.typing as npt
 
 from plumetrace.validation import check_range
 from plumetrace.world import _cells, _kernels, _stream
 from plumetrace.world.flow import Flow
-from plumetrace.world.threads import thread_limit
+from plumetrace.world.threads import thread_limit, twin
 
 FArray = npt.NDArray[np.float64]
 
@@ -129,7 +128,6 @@ class FilamentPlume:
     _cell_of: npt.NDArray[np.int64]
     _cand: npt.NDArray[np.int64]
     _flag: npt.NDArray[np.uint8]
-    _xi: FArray
 
     def __init__(
         self,
@@ -311,11 +309,11 @@ class FilamentPlume:
             g.north0, g.east0, 1.0 / g.d_north, 1.0 / g.d_east, float(g.uniform),
             float(self._flagged is not None), *(self._flagged or (0.0, 0.0, 0.0, 0.0)),
         )  # fmt: skip
-        threads = self._threads_for(n - self._holes, PARALLEL_MIN_FILAMENTS)
-        update = _kernels.update_filaments
-        if threads > 1:
-            numba.set_num_threads(threads)
-            update = _kernels.update_filaments_parallel
+        update = twin(
+            _kernels.update_filaments,
+            _kernels.update_filaments_parallel,
+            self._threads_for(n - self._holes, PARALLEL_MIN_FILAMENTS),
+        )
         dead, lo, hi = update(
             n, self._north, self._east, self._z, self._age, self._id, self._flag,
             np.uint64(_stream.mix(self._motion_key, self.steps)), self._params, g.v_north, g.v_east,
@@ -387,11 +385,9 @@ class FilamentPlume:
         res = np.empty(flat[0].size)
         if self._dirty or self._mode != _cells.ALL:
             self._build_cells()
-        query = _cells.query_points
-        threads = self._threads_for(res.size, PARALLEL_MIN_POINTS)
-        if threads > 1:
-            numba.set_num_threads(threads)
-            query = _cells.query_points_parallel
+        query = twin(
+            _cells.query_points, _cells.query_points_parallel, self._threads_for(res.size, PARALLEL_MIN_POINTS)
+        )
         query(flat[0], flat[1], flat[2], res, self._meta, self._cell_start, self._cell_box, self._table)
         return res.reshape(shape)
 

@@ -11,10 +11,21 @@ from __future__ import annotations
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import TypeVar
 
 import numba
 
 _local = threading.local()
+K = TypeVar("K")
+
+
+def twin(serial: K, parallel: K, threads: int) -> K:
+    """The kernel to run: ``serial`` for one thread, else ``parallel`` with numba's threads for the calling thread
+    set to ``threads`` (the twins of :func:`plumetrace.world._kernels.serial_and_parallel`)."""
+    if threads <= 1:
+        return serial
+    numba.set_num_threads(threads)
+    return parallel
 
 
 def thread_limit() -> int:
