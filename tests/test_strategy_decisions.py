@@ -13,6 +13,10 @@ build its Gaussians by a recurrence (about 1e-14 relative), so its floats differ
 headings and the declared points at about 1e-11 (deg, m), while any change of decision moves a heading by
 degrees.
 
+The amp-bayes cases were recorded with the map's age window of then, 1500 s; the default is now 3000 s (issue 25,
+item 2), so they are replayed with ``max_age_s = 1500`` (:data:`RECORDED_WITH`): the map's code must make the
+same decisions for the same parameters.
+
 Regenerate only for an intended change of the map strategies' behaviour: ``python tests/test_strategy_decisions.py``.
 """
 
@@ -28,6 +32,7 @@ from typing import Any
 import pytest
 
 from plumetrace.planner.messages import Chem, Command, Declaration, FlowReading, Nav, Rejected
+from plumetrace.planner.strategies.amp_bayes import AmpBayesParams
 from plumetrace.registry import make_planner
 from plumetrace.scenario import load_scenario
 from plumetrace.sim import simulate
@@ -43,6 +48,8 @@ CASES: dict[str, tuple[str, int, str, float]] = {
     "infotaxis-MSN008r1-seed0": ("MSN008r1", 0, "infotaxis", 900.0),
     "infotaxis-MSN007r2-seed1": ("MSN007r2", 1, "infotaxis", 900.0),
 }
+#: strategy -> its own parameters when the cases were recorded, where today's defaults differ.
+RECORDED_WITH: dict[str, Any] = {"amp-bayes": AmpBayesParams(max_age_s=1500.0)}
 TOL = 1e-9  # s, m/s, m; deg for headings (mod 360)
 KINDS: dict[str, Any] = {c.__name__: c for c in (Nav, Chem, FlowReading, Command, Declaration, Rejected)}
 EXACT = {"behavior", "control", "note", "reason"}
@@ -60,7 +67,7 @@ def record(name: str) -> dict[str, Any]:
     """One case flown in closed loop: its planner's inputs and outputs, in order."""
     preset, seed, strategy, duration_s = CASES[name]
     stream: list[Any] = []
-    simulate(load_scenario(preset).replace(duration_s=duration_s), seed, stream=stream, strategy=strategy)
+    simulate(_recorded_scenario(preset, duration_s, strategy), seed, stream=stream, strategy=strategy)
     inputs = [encode(m) for m in stream if isinstance(m, Nav | Chem | FlowReading)]
     outputs = [encode(m) for m in stream if isinstance(m, Command | Declaration | Rejected)]
     return {"inputs": inputs, "outputs": outputs}
@@ -69,8 +76,17 @@ def record(name: str) -> dict[str, Any]:
 def replay(name: str, inputs: list[Any]) -> list[Any]:
     """Today's planner's outputs for the recorded inputs of one case."""
     preset, _, strategy, duration_s = CASES[name]
-    planner = make_planner(load_scenario(preset).replace(duration_s=duration_s).mission, strategy)
+    planner = make_planner(_recorded_scenario(preset, duration_s, strategy).mission, strategy)
     return [out for row in inputs for out in planner.handle(decode(row))]
+
+
+def _recorded_scenario(preset: str, duration_s: float, strategy: str) -> Any:
+    """The case's scenario with the strategy's parameters of the recording (:data:`RECORDED_WITH`)."""
+    scenario = load_scenario(preset).replace(duration_s=duration_s)
+    if strategy not in RECORDED_WITH:
+        return scenario
+    params = {**scenario.mission.strategy_params, strategy: RECORDED_WITH[strategy]}
+    return scenario.replace(mission=dataclasses.replace(scenario.mission, strategy_params=params))
 
 
 def _golden() -> dict[str, Any]:

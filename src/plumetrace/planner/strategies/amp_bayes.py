@@ -52,8 +52,12 @@ class AmpBayesParams(MapParams):
 
     # Chosen on the calibrated ocean (seeds 1000-1003 of the seven presets, validation/tune_strategy.py; see
     # docs/strategies.md): dye reaches 2 m altitude about 10 m down-flow (ages near 100 s), the plume's
-    # meander widens its footprint, and consecutive cycles share most of their information.
+    # meander widens its footprint, and consecutive cycles share most of their information. The age window
+    # reaches the plume's age where the vehicle first meets it (up to about 3000 s at these presets' 0.04-0.1
+    # m/s; seeds 1000-1019): a shorter one cannot explain a far down-flow detection by the true source and
+    # pulls the map down-flow (issue 25, item 2).
     min_age_s: float = param(100.0, 0.0, None, "s", "youngest filament age seen at the vehicle's altitude")
+    max_age_s: float = param(3000.0, 0.0, None, "s", "oldest filament age considered", lo_open=True)
     diffusivity_m2_s: float = param(0.1, 0.0, None, "m^2/s", "spreading about the recorded flow's path")
     exponent: float = param(0.15, 0.0, 1.0, "", "power each cycle's likelihood is raised to", lo_open=True)
 
