@@ -88,6 +88,13 @@ def fmt(v: float | None, digits: int = 0) -> str:
     return "-" if v is None else f"{v:.{digits}f}"
 
 
+def ratios(st: dict[str, Any], ref: dict[str, Any]) -> tuple[float | None, float | None]:
+    """A strategy's false declarations and median T_D as ratios of the reference's (None where undefined)."""
+    ratio_f = st["false"] / ref["false"] if ref["false"] else None
+    ratio_t = st["T_D"] / ref["T_D"] if st["T_D"] is not None and ref["T_D"] else None
+    return ratio_f, ratio_t
+
+
 def table(rows: list[dict[str, Any]], strategies: list[str], title: str) -> tuple[list[str], dict[str, Any]]:
     ref = stats([r for r in rows if r["strategy"] == REFERENCE])
     lines = [
@@ -104,8 +111,7 @@ def table(rows: list[dict[str, Any]], strategies: list[str], title: str) -> tupl
         else:
             p_decl = paired_p([r for r in rows if r["strategy"] in (s, REFERENCE)], s, "declared")
             p_false = paired_p([r for r in rows if r["strategy"] in (s, REFERENCE)], s, "false_declaration")
-            ratio_f = st["false"] / ref["false"] if ref["false"] else None
-            ratio_t = st["T_D"] / ref["T_D"] if st["T_D"] is not None and ref["T_D"] else None
+            ratio_f, ratio_t = ratios(st, ref)
             extra = [f"{p_decl:.2g}", f"{p_false:.2g}", fmt(ratio_f, 2), fmt(ratio_t, 2)]
         lines.append(
             f"| {s} | {st['declared']}/{st['n']} | {st['false']} | {fmt(st['T_D'])} | {fmt(st['error'], 1)} | "
