@@ -15,19 +15,14 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 
 import numpy as np
+from paired_arms import fail  # validation/, beside this script
 
 from plumetrace.errors import ConfigError
 from plumetrace.scenario import load_scenario, preset_names
 
 AGES_S = (20, 50, 100, 150, 200, 300, 400, 600, 900)
-
-
-def fail(message: str) -> None:
-    print(message, file=sys.stderr)
-    sys.exit(2)
 
 
 def numbers(text: str, key: str, kind: type) -> list:

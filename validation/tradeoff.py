@@ -59,9 +59,8 @@ def arms(dirs: list[Path]) -> tuple[dict[World, dict[str, Any]], dict[str, dict[
     for name, rows in by_arm.items():
         for world, r in rows.items():
             ref = reference.get(world)
-            bad = [k for k in WORLD if ref is not None and ref.get(k) != r.get(k)]
-            if bad and ref is not None:
-                k = bad[0]
+            k = next((k for k in WORLD if ref is not None and ref.get(k) != r.get(k)), None)
+            if k is not None and ref is not None:
                 fail(f"{name}: {world} is another world than the reference's ({k} {r.get(k)} != {ref.get(k)})")
     return reference, by_arm
 
