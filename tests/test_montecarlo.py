@@ -442,6 +442,15 @@ def test_wilson_interval_and_mcnemar() -> None:
     assert mcnemar_exact_p(3, 3) == 1.0
 
 
+def test_mcnemar_exact_p_past_1023_discordant_pairs():
+    # 2.0**n overflows a float from n = 1024 on (a study of 4,480 fleet missions has more discordant pairs)
+    assert mcnemar_exact_p(600, 600) == 1.0
+    # b = 500, c = 700: 2 P(X <= 500), X ~ Binomial(1200, 1/2); the normal approximation with continuity
+    # correction, z = (600 - 500.5) / sqrt(300) = 5.745, gives 2 (1 - Phi(z)) = 9.2e-9
+    assert mcnemar_exact_p(500, 700) == pytest.approx(9.2e-9, rel=0.15)
+    assert mcnemar_exact_p(0, 1100) == 0.0  # 2 / 2**1100 underflows to zero, and no error
+
+
 # -- refusals --------------------------------------------------------------------------------------------------------
 def _base(**changes: str) -> str:
     text = EXPERIMENT

@@ -49,7 +49,7 @@ def mcnemar_exact_p(b: int, c: int) -> float:
     n = b + c
     if n == 0:
         return 1.0
-    tail = sum(math.comb(n, i) for i in range(min(b, c) + 1)) / 2.0**n
+    tail = sum(math.comb(n, i) for i in range(min(b, c) + 1)) / (1 << n)  # whole numbers: no overflow past n = 1023
     return min(1.0, 2.0 * tail)
 
 
