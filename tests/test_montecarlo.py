@@ -594,7 +594,13 @@ def test_local_backend_refuses_zero_workers() -> None:
         LocalBackend(0)
 
 
-@pytest.mark.parametrize("path", sorted(Path(__file__).parent.parent.glob("examples/*.toml")), ids=lambda p: p.name)
+#: The experiment files shipped: examples/ and the studies of validation/.
+_EXPERIMENT_FILES = [
+    p for d in ("examples", "validation") for p in sorted((Path(__file__).parents[1] / d).glob("*.toml"))
+]
+
+
+@pytest.mark.parametrize("path", _EXPERIMENT_FILES, ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_the_shipped_examples_are_valid(path) -> None:
     experiment = load_experiment(path)
     assert experiment.missions()

@@ -5,10 +5,11 @@ the AMP (``strategy`` = ``amp``, the reference), the others any arms (a grid's p
 compared with the AMP on the worlds (scenario, seed) both flew, which must be the same worlds (equal
 ``world_seed``). Prints one line per arm (declared, false, median T_D and median error of the correct
 declarations, and the two ratios) overall and on ``--preset``, and with ``--out`` draws both as a scatter, with
-issue 25's target region (false at most 0.75x, T_D at most 0.4x the AMP's) shaded.
+issue 25's target region (false at most 0.75x, T_D at most 0.4x the AMP's) shaded; the arms of one grid (the same
+strategy and grid keys) share a colour and a marker.
 
-    python validation/tradeoff.py runs/amp-reference runs/amp-bayes-window --preset MSN009 \\
-        --out docs/images/amp-bayes-tradeoff.png
+    python validation/tradeoff.py runs/amp-reference runs/amp-bayes-window runs/amp-bayes-patch \\
+        runs/amp-bayes-likelihood --preset MSN009 --out docs/images/amp-bayes-tradeoff.png
 """
 
 from __future__ import annotations
@@ -38,6 +39,14 @@ def arm_name(row: dict[str, Any]) -> str:
         return strategy
     parts = [p.removeprefix(f"{strategy}.") for p in point.split(", ") if not p.startswith("strategy=")]
     return f"{strategy}: {', '.join(parts)}"
+
+
+def family(name: str) -> str:
+    """The grid an arm belongs to: its strategy and its keys (``amp-bayes: mass=0.6, exponent=0.2`` ->
+    ``amp-bayes: mass x exponent``)."""
+    strategy, _, point = name.partition(": ")
+    keys = [part.split("=")[0] for part in point.split(", ")] if point else []
+    return f"{strategy}: {' x '.join(keys)}" if keys else strategy
 
 
 def arms(dirs: list[Path]) -> tuple[dict[World, dict[str, Any]], dict[str, dict[World, dict[str, Any]]]]:
@@ -113,10 +122,13 @@ def figure(panels: list[tuple[str, dict[str, tuple[dict[str, Any], dict[str, Any
         ax.axvline(1.0, color="0.6", lw=0.8, ls=":")
         ax.axhline(1.0, color="0.6", lw=0.8, ls=":")
         ax.plot([1.0], [1.0], marker="*", ms=14, color="k", ls="none", label=f"{REFERENCE} (the paper)")
-        colours = plt.get_cmap("tab20")
-        for i, (name, s) in enumerate(sorted(pts.items())):
-            marker = MARKERS[(i // 6) % len(MARKERS)]
-            ax.plot(s["false_ratio"], s["T_D_ratio"], marker, color=colours(i % 20), ms=6, alpha=0.85, label=name)
+        colours = plt.get_cmap("tab10")
+        families = sorted({family(name) for name in pts})
+        for i, fam in enumerate(families):
+            xy = [(s["false_ratio"], s["T_D_ratio"]) for name, s in sorted(pts.items()) if family(name) == fam]
+            x, y = zip(*xy, strict=True)
+            ax.plot(x, y, MARKERS[i % len(MARKERS)], color=colours(i % 10), ms=6, alpha=0.85, ls="none",
+                    label=f"{fam} ({len(xy)})")  # fmt: skip
         ax.set_xlim(0.0, xmax)
         ax.set_ylim(0.0, ymax)
         ax.set_xlabel(f"false declarations / the {REFERENCE}'s")
