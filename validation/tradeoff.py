@@ -9,7 +9,7 @@ issue 25's target region (false at most 0.75x, T_D at most 0.4x the AMP's) shade
 strategy and grid keys) share a colour and a marker.
 
     python validation/tradeoff.py runs/amp-reference runs/amp-bayes-window runs/amp-bayes-patch \\
-        runs/amp-bayes-likelihood runs/amp-bayes-moves runs/amp-bayes-spread --preset MSN009 \\
+        runs/amp-bayes-likelihood runs/amp-bayes-moves runs/amp-bayes-spread runs/amp-bayes-leaf --preset MSN009 \\
         --out docs/images/amp-bayes-tradeoff.png
 """
 
