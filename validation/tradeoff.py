@@ -6,7 +6,7 @@ compared with the AMP on the worlds (scenario, seed) both flew, which must be th
 ``world_seed``). Prints one line per arm (declared, false, median T_D and median error of the correct
 declarations, and the two ratios) overall and on ``--preset``, and with ``--out`` draws both as a scatter, with
 issue 25's target region (false at most 0.75x, T_D at most 0.4x the AMP's) shaded; the arms of one grid (the same
-strategy and grid keys) share a colour and a marker.
+strategy and grid keys) share a colour and a marker, and a ring marks an arm flown at its strategy's defaults.
 
     python validation/tradeoff.py runs/amp-reference runs/amp-bayes-window runs/amp-bayes-patch \\
         runs/amp-bayes-likelihood runs/amp-bayes-moves runs/amp-bayes-spread runs/amp-bayes-leaf --preset MSN009 \\
@@ -23,6 +23,8 @@ from strategy_targets import REFERENCE, fail, fmt, load, ratios, stats  # valida
 
 from plumetrace.errors import ConfigError
 from plumetrace.outputs import check_writable, written_whole
+from plumetrace.planner.params import PlannerParams
+from plumetrace.registry import strategy_parameter
 
 FALSE_TARGET, T_D_TARGET = 0.75, 0.4
 #: the draws that make a world, beside its seed: two runs' rows of one (scenario, seed) must agree on them
@@ -48,6 +50,23 @@ def family(name: str) -> str:
     strategy, _, point = name.partition(": ")
     keys = [part.split("=")[0] for part in point.split(", ")] if point else []
     return f"{strategy}: {' x '.join(keys)}" if keys else strategy
+
+
+def at_defaults(name: str) -> bool:
+    """Whether every grid value of arm ``name`` is its key's default (the strategy's own table, or
+    ``[planner]``): the point the strategy flies when nothing is set."""
+    strategy, _, point = name.partition(": ")
+    planner = PlannerParams.specs()
+    for part in point.split(", ") if point else []:
+        key, _, value = part.partition("=")
+        found = strategy_parameter(f"{strategy}.{key}")
+        spec = found[2] if found is not None else planner.get(key)
+        try:
+            if spec is None or float(value) != float(spec.default):
+                return False
+        except ValueError:
+            return False
+    return True
 
 
 def arms(dirs: list[Path]) -> tuple[dict[World, dict[str, Any]], dict[str, dict[World, dict[str, Any]]]]:
@@ -130,6 +149,10 @@ def figure(panels: list[tuple[str, dict[str, tuple[dict[str, Any], dict[str, Any
             x, y = zip(*xy, strict=True)
             ax.plot(x, y, MARKERS[i % len(MARKERS)], color=colours(i % 10), ms=6, alpha=0.85, ls="none",
                     label=f"{fam} ({len(xy)})")  # fmt: skip
+        defaults = {name.partition(":")[0]: s for name, s in sorted(pts.items()) if at_defaults(name)}
+        for strategy, s in defaults.items():
+            ax.plot(s["false_ratio"], s["T_D_ratio"], "o", ms=13, mfc="none", mec="k", mew=1.2,
+                    label=f"{strategy} at its defaults")  # fmt: skip
         ax.set_xlim(0.0, xmax)
         ax.set_ylim(0.0, ymax)
         ax.set_xlabel(f"false declarations / the {REFERENCE}'s")
