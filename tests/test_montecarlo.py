@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from fractions import Fraction
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -445,10 +446,13 @@ def test_wilson_interval_and_mcnemar() -> None:
 def test_mcnemar_exact_p_past_1023_discordant_pairs():
     # 2.0**n overflows a float from n = 1024 on (a study of 4,480 fleet missions has more discordant pairs)
     assert mcnemar_exact_p(600, 600) == 1.0
-    # b = 500, c = 700: 2 P(X <= 500), X ~ Binomial(1200, 1/2); the normal approximation with continuity
-    # correction, z = (600 - 500.5) / sqrt(300) = 5.745, gives 2 (1 - Phi(z)) = 9.2e-9
-    assert mcnemar_exact_p(500, 700) == pytest.approx(9.2e-9, rel=0.15)
-    assert mcnemar_exact_p(0, 1100) == 0.0  # 2 / 2**1100 underflows to zero, and no error
+    # b = 500, c = 700: 2 P(X <= 500), X ~ Binomial(1200, 1/2), summed in exact fractions (the normal
+    # approximation with continuity correction, z = (600 - 500.5) / sqrt(300) = 5.745, gives 9.2e-9 beside it)
+    exact = 2 * sum(Fraction(math.comb(1200, i), 2**1200) for i in range(501))
+    assert mcnemar_exact_p(500, 700) == pytest.approx(float(exact), rel=1e-12)
+    assert 8e-9 < float(exact) < 9.2e-9
+    # 2 / 2**1100 is below the smallest float: the division gives 0.0 where 2.0**1100 raised
+    assert mcnemar_exact_p(0, 1100) == 0.0
 
 
 # -- refusals --------------------------------------------------------------------------------------------------------
