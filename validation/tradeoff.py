@@ -44,21 +44,25 @@ def arm_name(row: dict[str, Any]) -> str:
     return f"{strategy}: {', '.join(parts)}"
 
 
-def family(name: str) -> str:
-    """The grid an arm belongs to: its strategy and its keys (``amp-bayes: mass=0.6, exponent=0.2`` ->
-    ``amp-bayes: mass x exponent``)."""
+def grid_point(name: str) -> tuple[str, list[tuple[str, str]]]:
+    """An arm label's strategy and its grid values, ``(key, value)`` in order (``amp-bayes: mass=0.6`` ->
+    ``("amp-bayes", [("mass", "0.6")])``)."""
     strategy, _, point = name.partition(": ")
-    keys = [part.split("=")[0] for part in point.split(", ")] if point else []
-    return f"{strategy}: {' x '.join(keys)}" if keys else strategy
+    return strategy, [(key, value) for key, _, value in (part.partition("=") for part in point.split(", ") if part)]
+
+
+def family(name: str) -> str:
+    """The grid an arm belongs to: its strategy and its keys (``amp-bayes: mass x exponent``)."""
+    strategy, values = grid_point(name)
+    return f"{strategy}: {' x '.join(key for key, _ in values)}" if values else strategy
 
 
 def at_defaults(name: str) -> bool:
     """Whether every grid value of arm ``name`` is its key's default (the strategy's own table, or
     ``[planner]``): the point the strategy flies when nothing is set."""
-    strategy, _, point = name.partition(": ")
+    strategy, values = grid_point(name)
     planner = PlannerParams.specs()
-    for part in point.split(", ") if point else []:
-        key, _, value = part.partition("=")
+    for key, value in values:
         found = strategy_parameter(f"{strategy}.{key}")
         spec = found[2] if found is not None else planner.get(key)
         try:
@@ -149,7 +153,7 @@ def figure(panels: list[tuple[str, dict[str, tuple[dict[str, Any], dict[str, Any
             x, y = zip(*xy, strict=True)
             ax.plot(x, y, MARKERS[i % len(MARKERS)], color=colours(i % 10), ms=6, alpha=0.85, ls="none",
                     label=f"{fam} ({len(xy)})")  # fmt: skip
-        defaults = {name.partition(":")[0]: s for name, s in sorted(pts.items()) if at_defaults(name)}
+        defaults = {grid_point(name)[0]: s for name, s in sorted(pts.items()) if at_defaults(name)}
         for strategy, s in defaults.items():
             ax.plot(s["false_ratio"], s["T_D_ratio"], "o", ms=13, mfc="none", mec="k", mew=1.2,
                     label=f"{strategy} at its defaults")  # fmt: skip
